@@ -1,1 +1,34 @@
-"""sim package."""
+"""Pybullet simulation of the finger on the Panda: world, objects, sensors, control."""
+
+from sim.control import JointPath, PathFollower
+from sim.exceptions import CommandError, ObjectPlacementError, ObjectSpecError, SimError
+from sim.noise import NoiseModel, worst_case_link_error
+from sim.objects import KINDS, PlacedObject, build_shape
+from sim.world import (
+    CONTACT_PENETRATION_TOLERANCE,
+    READY_Q,
+    Observation,
+    RigidCollision,
+    World,
+    WorldOptions,
+)
+
+__all__ = [
+    "CONTACT_PENETRATION_TOLERANCE",
+    "KINDS",
+    "READY_Q",
+    "CommandError",
+    "JointPath",
+    "NoiseModel",
+    "ObjectPlacementError",
+    "ObjectSpecError",
+    "Observation",
+    "PathFollower",
+    "PlacedObject",
+    "RigidCollision",
+    "SimError",
+    "World",
+    "WorldOptions",
+    "build_shape",
+    "worst_case_link_error",
+]

@@ -1,0 +1,131 @@
+"""Joint-space path tracking with velocity and acceleration limits.
+
+A :class:`JointPath` is a list of arm waypoints. The reference moves along the
+straight joint-space segments between them with a trapezoidal speed profile
+per segment (stopping at every waypoint), so no joint exceeds
+``max_velocity`` [rad/s] or ``max_acceleration`` [rad/s^2]. Slow, smooth
+motion is what the paper's contact detection needs: hand accelerations must
+not deflect the finger.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from sim.exceptions import CommandError
+
+#: Default joint speed limit [rad/s] (the Panda allows 2.2-2.6: this is deliberately slow).
+DEFAULT_MAX_VELOCITY = 0.3
+#: Default joint acceleration limit [rad/s^2].
+DEFAULT_MAX_ACCELERATION = 1.0
+
+
+@dataclass(frozen=True, eq=False)
+class JointPath:
+    """Command: follow ``waypoints`` (n, 7) [rad] from the current reference.
+
+    Attributes:
+        waypoints: arm configurations to pass through, in order.
+        max_velocity: per-joint speed limit [rad/s].
+        max_acceleration: per-joint acceleration limit [rad/s^2].
+
+    """
+
+    waypoints: NDArray[np.float64] = field(repr=False)
+    max_velocity: float = DEFAULT_MAX_VELOCITY
+    max_acceleration: float = DEFAULT_MAX_ACCELERATION
+
+    def __post_init__(self) -> None:
+        w = np.array(self.waypoints, dtype=np.float64, copy=True)
+        if w.ndim == 1:
+            w = w.reshape(1, -1)
+        if w.ndim != 2 or w.shape[1] != 7 or len(w) == 0 or not np.all(np.isfinite(w)):
+            raise CommandError(f"waypoints must be a finite (n>=1, 7) array, got {w.shape}")
+        w.setflags(write=False)
+        object.__setattr__(self, "waypoints", w)
+        for name in ("max_velocity", "max_acceleration"):
+            v = float(getattr(self, name))
+            if not math.isfinite(v) or v <= 0.0:
+                raise CommandError(f"{name} must be positive and finite, got {v!r}")
+            object.__setattr__(self, name, v)
+
+
+@dataclass(frozen=True)
+class _Segment:
+    start: NDArray[np.float64]
+    delta: NDArray[np.float64]
+    t0: float
+    t_acc: float
+    t_total: float
+    s_dot_max: float  # peak of ds/dt, s in [0, 1]
+
+
+def _segment(start: NDArray, end: NDArray, t0: float, v_max: float, a_max: float) -> _Segment:
+    delta = end - start
+    d = float(np.max(np.abs(delta)))  # the slowest joint decides the timing
+    if d == 0.0:
+        return _Segment(start, delta, t0, 0.0, 0.0, 0.0)
+    v, a = v_max / d, a_max / d  # limits in s-units
+    if v * v / a >= 1.0:  # triangular: never reaches v
+        t_acc = math.sqrt(1.0 / a)
+        return _Segment(start, delta, t0, t_acc, 2.0 * t_acc, a * t_acc)
+    t_acc = v / a
+    return _Segment(start, delta, t0, t_acc, 1.0 / v + t_acc, v)
+
+
+class PathFollower:
+    """Turns a :class:`JointPath` into a reference ``(q, qdot)`` at any time."""
+
+    def __init__(self, q_start: ArrayLike) -> None:
+        self._hold = np.array(q_start, dtype=np.float64)
+        self._segments: list[_Segment] = []
+        self._end_time = 0.0
+
+    def set_path(self, path: JointPath, t: float, lower: NDArray, upper: NDArray) -> None:
+        """Start following ``path`` at time ``t`` [s] from the current reference."""
+        w = path.waypoints
+        bad = np.argwhere((w < lower - 1e-9) | (w > upper + 1e-9))
+        if len(bad):
+            i, j = bad[0]
+            raise CommandError(
+                f"waypoint {i} joint {j + 1} = {w[i, j]:.4g} rad is outside "
+                f"[{lower[j]:.4g}, {upper[j]:.4g}]"
+            )
+        q0, _ = self.reference(t)
+        self._segments = []
+        start, t0 = q0, t
+        for end in w:
+            seg = _segment(start, end, t0, path.max_velocity, path.max_acceleration)
+            self._segments.append(seg)
+            start, t0 = end.copy(), t0 + seg.t_total
+        self._hold = start
+        self._end_time = t0
+
+    def done(self, t: float) -> bool:
+        """Tell whether the reference has reached the last waypoint at ``t`` [s]."""
+        return t >= self._end_time
+
+    def reference(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Return the reference position [rad] and velocity [rad/s] at time ``t`` [s]."""
+        for seg in self._segments:
+            if t < seg.t0 + seg.t_total:
+                s, sd = _profile(seg, t - seg.t0)
+                return seg.start + s * seg.delta, sd * seg.delta
+        return self._hold.copy(), np.zeros_like(self._hold)
+
+
+def _profile(seg: _Segment, tau: float) -> tuple[float, float]:
+    """Trapezoidal s(tau) in [0, 1] and ds/dtau."""
+    tau = max(tau, 0.0)
+    a = seg.s_dot_max / seg.t_acc if seg.t_acc > 0 else 0.0
+    if tau < seg.t_acc:
+        return 0.5 * a * tau * tau, a * tau
+    t_dec = seg.t_total - seg.t_acc
+    if tau < t_dec:
+        return 0.5 * a * seg.t_acc**2 + seg.s_dot_max * (tau - seg.t_acc), seg.s_dot_max
+    r = seg.t_total - tau
+    return 1.0 - 0.5 * a * r * r, a * r

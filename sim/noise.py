@@ -1,0 +1,86 @@
+"""Sensor noise: bounded, so the sweeper's safety margin can provably cover it."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from robots.kinematics import FingerArmKinematics
+from sim.exceptions import SimError
+
+
+@dataclass(frozen=True)
+class NoiseModel:
+    """What the sensors add to the truth.
+
+    Every reading is the true value plus independent noise drawn uniformly
+    from ``[-bound, +bound]``, so errors are bounded by construction.
+
+    Attributes:
+        arm_joint_bound: arm encoder error bound [rad].
+        finger_angle_bound: error bound of each finger deflection angle [rad].
+        sample_rate: sensor rate [Hz]; None samples at every simulation step.
+            Between samples the last reading is held.
+        dropout_probability: chance that a due sample is lost (the previous
+            reading is held, with its old time stamp).
+
+    """
+
+    arm_joint_bound: float = 0.0
+    finger_angle_bound: float = 0.0
+    sample_rate: float | None = None
+    dropout_probability: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("arm_joint_bound", "finger_angle_bound"):
+            v = getattr(self, name)
+            if not math.isfinite(v) or v < 0.0:
+                raise SimError(f"NoiseModel.{name} must be finite and >= 0 [rad], got {v!r}")
+        if self.sample_rate is not None and not (self.sample_rate > 0.0):
+            raise SimError(f"NoiseModel.sample_rate must be positive [Hz], got {self.sample_rate}")
+        if not 0.0 <= self.dropout_probability < 1.0:
+            raise SimError(
+                f"NoiseModel.dropout_probability must be in [0, 1), got {self.dropout_probability}"
+            )
+
+    @classmethod
+    def none(cls) -> NoiseModel:
+        """Perfect sensors, sampled every step."""
+        return cls()
+
+    @classmethod
+    def paper(cls) -> NoiseModel:
+        """Emulate the paper's miniBIRD trackers: 0.5 deg deflection, about 0.5 mm position.
+
+        The deflection error bound is 0.5 deg per axis. The 0.5 mm position
+        resolution becomes an arm encoder bound of 1e-4 rad, which moves the
+        finger links by at most 0.45 mm anywhere in the workspace
+        (:func:`worst_case_link_error`). The trackers' 15 Hz rate is not
+        imposed; set ``sample_rate=15.0`` with :func:`dataclasses.replace`.
+        """
+        return cls(arm_joint_bound=1e-4, finger_angle_bound=math.radians(0.5))
+
+    @classmethod
+    def from_name(cls, name: str) -> NoiseModel:
+        """Preset by name: ``"none"`` or ``"paper"``."""
+        presets = {"none": cls.none, "paper": cls.paper}
+        if name not in presets:
+            raise SimError(f"unknown noise preset {name!r}; known: {', '.join(presets)}")
+        return presets[name]()
+
+
+def worst_case_link_error(noise: NoiseModel, kinematics: FingerArmKinematics,
+                          max_link_speed: float = 0.0) -> dict[str, float]:
+    """Bound [m] on the world-position error of any point of each finger link.
+
+    Computing link poses from noisy readings puts every point of a link within
+    this distance of its true position, in every configuration (see
+    :meth:`FingerArmKinematics.position_error_bound`). When readings are held
+    between samples, a link moving at up to ``max_link_speed`` [m/s] also
+    travels ``max_link_speed / sample_rate`` before the next sample (dropouts
+    make it longer; that term is not bounded here).
+    """
+    bounds = kinematics.position_error_bound(noise.arm_joint_bound, noise.finger_angle_bound)
+    if noise.sample_rate is not None:
+        bounds = {k: v + max_link_speed / noise.sample_rate for k, v in bounds.items()}
+    return bounds

@@ -1,0 +1,237 @@
+"""Static test objects: parse DESIGN.md's placement form and build them in pybullet.
+
+A spec is a mapping (units: m, rad)::
+
+    {"kind": "box", "size": [sx, sy, sz], "position": [x, y, z], "yaw": a}
+    {"kind": "cylinder", "radius": r, "height": h, ...}
+    {"kind": "sphere", "radius": r, ...}
+    {"kind": "l_block" | "u_channel", "scale": s, ...}
+    {"kind": "mesh" | "urdf", "path": "...", "scale": s, ...}
+
+A primitive's frame is at its centre (a cylinder's axis along z); a mesh's or
+URDF's frame is the file's own origin. The frame is placed at ``position``,
+rotated by ``yaw`` about z, coordinates multiplied by ``scale``; a position
+of two numbers lifts the object to rest on the table. Every object is static
+(mass 0: it cannot move). Meshes, concave ones included, collide as their exact
+triangle mesh (``GEOM_FORCE_CONCAVE_TRIMESH``), never their convex hull.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pybullet as pb
+from numpy.typing import NDArray
+
+from robots.exceptions import InvalidShapeError
+from robots.poses import make_pose, rotation_about
+from robots.shapes import Box, Cylinder, Mesh, Shape, Sphere, l_block, u_channel
+from sim.exceptions import ObjectPlacementError, ObjectSpecError
+
+#: Object kinds :func:`build_shape` understands.
+KINDS = ("box", "cylinder", "sphere", "l_block", "u_channel", "mesh", "urdf")
+#: How far [m] an object may reach below the table plane before it "intersects" it.
+TABLE_TOLERANCE = 1e-6
+
+
+@dataclass(frozen=True, eq=False)
+class PlacedObject:
+    """An object in the world (ground truth: for metrics and tests, never the agent).
+
+    Attributes:
+        name: a readable name (kind or file name).
+        body: pybullet body id.
+        placement: the placement actually used, in DESIGN.md's form (z filled in).
+        shape: the solid in its own frame, scaled (None for a URDF).
+        pose: world pose (4x4) of the object frame.
+
+    """
+
+    name: str
+    body: int
+    placement: dict[str, Any]
+    shape: Shape | None
+    pose: NDArray[np.float64] = field(repr=False)
+
+
+def _num(spec: Mapping[str, Any], key: str, default: float | None = None) -> float:
+    if key not in spec:
+        if default is None:
+            raise ObjectSpecError(f"{spec.get('kind')!r} object needs {key!r}; got {dict(spec)}")
+        return default
+    try:
+        v = float(spec[key])
+    except (TypeError, ValueError) as exc:
+        raise ObjectSpecError(f"{key} must be a number, got {spec[key]!r}") from exc
+    if not math.isfinite(v):
+        raise ObjectSpecError(f"{key} must be finite, got {v!r}")
+    return v
+
+
+def _scale(spec: Mapping[str, Any], where: str) -> float:
+    s = _num(spec, "scale", 1.0)
+    if s <= 0.0:
+        raise ObjectSpecError(f"{where}: scale must be positive, got {s!r}")
+    return s
+
+
+def _file(spec: Mapping[str, Any], suffixes: tuple[str, ...]) -> Path:
+    if "path" not in spec:
+        raise ObjectSpecError(f"{spec.get('kind')!r} object needs a 'path'; got {dict(spec)}")
+    path = Path(str(spec["path"])).expanduser()
+    if not path.is_file():
+        raise ObjectSpecError(f"object file {path} does not exist")
+    if path.suffix.lower() not in suffixes:
+        raise ObjectSpecError(
+            f"object file {path}: expected one of {suffixes}, got {path.suffix!r}"
+        )
+    return path
+
+
+def build_shape(spec: Mapping[str, Any]) -> Shape | None:
+    """Build the solid of a spec in its own frame, scaled (None for ``"urdf"``)."""
+    kind = spec.get("kind")
+    try:
+        if kind == "box":
+            size = spec.get("size")
+            if not isinstance(size, (list, tuple)) or len(size) != 3:
+                raise ObjectSpecError(f"box needs 'size': [sx, sy, sz] in [m], got {size!r}")
+            s = _scale(spec, "box")
+            return Box(tuple(float(v) * s for v in size))  # type: ignore[arg-type]
+        if kind == "cylinder":
+            s = _scale(spec, "cylinder")
+            return Cylinder(_num(spec, "radius") * s, _num(spec, "height") * s)
+        if kind == "sphere":
+            return Sphere(_num(spec, "radius") * _scale(spec, "sphere"))
+        if kind in ("l_block", "u_channel"):
+            s = _scale(spec, str(kind))
+            base = l_block() if kind == "l_block" else u_channel()
+            return Mesh(np.asarray(base.vertices) * s, base.faces, source=str(kind))
+        if kind == "mesh":
+            path = _file(spec, (".obj", ".stl"))
+            return Mesh.from_file(path, _scale(spec, str(path)))
+        if kind == "urdf":
+            _file(spec, (".urdf",))
+            _scale(spec, str(spec["path"]))
+            return None
+    except InvalidShapeError as exc:
+        raise ObjectSpecError(str(exc)) from exc
+    raise ObjectSpecError(f"unknown object kind {kind!r}; known kinds: {', '.join(KINDS)}")
+
+
+def _position(spec: Mapping[str, Any]) -> list[float] | None:
+    pos = spec.get("position", [0.5, 0.0])
+    try:
+        values = [float(v) for v in pos]
+    except (TypeError, ValueError) as exc:
+        raise ObjectSpecError(f"position must be [x, y] or [x, y, z] in [m], got {pos!r}") from exc
+    if len(values) not in (2, 3) or not all(math.isfinite(v) for v in values):
+        raise ObjectSpecError(f"position must be [x, y] or [x, y, z] in [m], got {pos!r}")
+    return values
+
+
+def create_object(spec: Mapping[str, Any], client: int) -> PlacedObject:
+    """Build a static object in pybullet ``client``, clear of the table plane z = 0.
+
+    Raises:
+        ObjectSpecError: bad kind, dimensions, scale, missing or unreadable file.
+        ObjectPlacementError: the object reaches below the table plane.
+
+    """
+    shape = build_shape(spec)
+    kind = str(spec["kind"])
+    yaw = _num(spec, "yaw", 0.0)
+    pos = _position(spec)
+    assert pos is not None
+    R = rotation_about([0.0, 0.0, 1.0], yaw)
+    quat = [0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)]
+    name = Path(str(spec["path"])).name if "path" in spec else kind
+    if shape is not None:
+        verts = np.asarray(shape.to_trimesh().vertices) @ R.T
+        lowest = float(verts[:, 2].min())
+        z = -lowest if len(pos) == 2 else pos[2]
+        if z + lowest < -TABLE_TOLERANCE:
+            raise ObjectPlacementError(
+                f"object {name} at z = {z:.4g} m reaches {-(z + lowest):.4g} m below the table"
+            )
+        body = _create_shape_body(shape, [pos[0], pos[1], z], quat, client)
+    else:
+        path = Path(str(spec["path"]))
+        try:
+            body = pb.loadURDF(str(path), [pos[0], pos[1], 0.0], quat, useFixedBase=True,
+                               globalScaling=_scale(spec, str(path)), physicsClientId=client)
+        except pb.error as exc:
+            raise ObjectSpecError(f"object file {path} could not be loaded by pybullet: {exc}") \
+                from exc
+        lowest = _lowest_point(body, client)
+        z = -lowest if len(pos) == 2 else pos[2]
+        pb.resetBasePositionAndOrientation(body, [pos[0], pos[1], z], quat,
+                                           physicsClientId=client)
+        if z + lowest < -1e-4:  # the AABB is slightly conservative
+            pb.removeBody(body, physicsClientId=client)
+            raise ObjectPlacementError(
+                f"object {path} at z = {z:.4g} m reaches {-(z + lowest):.4g} m below the table"
+            )
+    placement = {k: v for k, v in spec.items() if k not in ("position", "yaw")}
+    placement.update({"kind": kind, "position": [pos[0], pos[1], z], "yaw": yaw})
+    if kind in ("mesh", "urdf", "l_block", "u_channel"):
+        placement["scale"] = _scale(spec, name)
+    return PlacedObject(name, body, placement, shape, make_pose(R, [pos[0], pos[1], z]))
+
+
+def _create_shape_body(shape: Shape, position: list[float], quat: list[float],
+                       client: int) -> int:
+    if isinstance(shape, Box):
+        col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=list(shape.half_extents),
+                                      physicsClientId=client)
+        vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=list(shape.half_extents),
+                                   rgbaColor=[0.2, 0.5, 0.8, 1], physicsClientId=client)
+    elif isinstance(shape, Cylinder):
+        col = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=shape.radius,
+                                      height=shape.height, physicsClientId=client)
+        vis = pb.createVisualShape(pb.GEOM_CYLINDER, radius=shape.radius, length=shape.height,
+                                   rgbaColor=[0.2, 0.5, 0.8, 1], physicsClientId=client)
+    elif isinstance(shape, Sphere):
+        col = pb.createCollisionShape(pb.GEOM_SPHERE, radius=shape.radius,
+                                      physicsClientId=client)
+        vis = pb.createVisualShape(pb.GEOM_SPHERE, radius=shape.radius,
+                                   rgbaColor=[0.2, 0.5, 0.8, 1], physicsClientId=client)
+    elif isinstance(shape, Mesh):
+        verts = np.asarray(shape.vertices).tolist()
+        idx = np.asarray(shape.faces).reshape(-1).tolist()
+        col = pb.createCollisionShape(pb.GEOM_MESH, vertices=verts, indices=idx,
+                                      flags=pb.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=client)
+        vis = pb.createVisualShape(pb.GEOM_MESH, vertices=verts, indices=idx,
+                                   rgbaColor=[0.2, 0.5, 0.8, 1], physicsClientId=client)
+    else:  # pragma: no cover - build_shape only makes the kinds above
+        raise ObjectSpecError(f"no pybullet form for {type(shape).__name__}")
+    if col < 0:
+        raise ObjectSpecError(f"pybullet could not create a collision shape for {shape.describe()}")
+    return int(pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=col,
+                                  baseVisualShapeIndex=vis, basePosition=position,
+                                  baseOrientation=quat, physicsClientId=client))
+
+
+def _lowest_point(body: int, client: int) -> float:
+    lows = [pb.getAABB(body, -1, physicsClientId=client)[0][2]]
+    for link in range(pb.getNumJoints(body, physicsClientId=client)):
+        lows.append(pb.getAABB(body, link, physicsClientId=client)[0][2])
+    return float(min(lows))
+
+
+def check_clear_of(obj: PlacedObject, robot: int, client: int) -> None:
+    """Raise :class:`ObjectPlacementError` if ``obj`` penetrates the robot's current pose."""
+    pb.performCollisionDetection(physicsClientId=client)
+    pts = pb.getClosestPoints(obj.body, robot, 0.0, physicsClientId=client)
+    if pts:
+        depth = -min(p[8] for p in pts)
+        if depth > 0.0:
+            raise ObjectPlacementError(
+                f"object {obj.name} at {obj.placement['position']} intersects the arm's start "
+                f"pose (penetration {depth:.4g} m)"
+            )

@@ -1,0 +1,339 @@
+"""The pybullet world: Panda + compliant finger, a table at z = 0, static objects.
+
+One :class:`World` owns one pybullet physics client. ``step(command)``
+advances one fixed time step and returns an :class:`Observation` holding only
+sensor readings (encoders and the finger deflection, with noise). Ground truth
+(true joint states, contacts, rigid-collision events) is available through
+separate, clearly named members for metrics and tests; the agent must not read it.
+
+The compliant joint is a spring-damper: its two revolute joints have their
+motors disabled and receive ``tau = -K theta - D theta_dot`` every step. The arm
+tracks the reference of a :class:`~sim.control.PathFollower` with pybullet's
+position motors at the Panda's effort limits.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pybullet as pb
+from numpy.typing import NDArray
+
+from robots.finger import FingerSpec
+from robots.urdf import ARM_JOINTS, KNUCKLE_LINK, panda_finger_urdf
+from sim.control import JointPath, PathFollower
+from sim.exceptions import SimError
+from sim.noise import NoiseModel
+from sim.objects import PlacedObject, check_clear_of, create_object
+
+#: Arm start pose [rad]: the finger points straight down, tip about 0.48 m above the table.
+READY_Q: tuple[float, ...] = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
+#: Observed bound [m] on how far a link penetrates an object it presses on in this
+#: simulator at the default settings (sensing contacts up to the joint limit);
+#: see tests/sim/test_world.py. The sweeper's margin must cover it.
+CONTACT_PENETRATION_TOLERANCE = 1e-3
+TABLE_NAME = "table"
+
+
+@dataclass(frozen=True)
+class Observation:
+    """Sensor readings only (noise applied).
+
+    Attributes:
+        t: time stamp [s] of the reading (held readings keep their old stamp).
+        q_arm: arm encoder readings (7,) [rad].
+        finger_angles: compliant-joint deflection readings (2,) [rad], about
+            the proximal x axis, then the rotated y axis.
+
+    """
+
+    t: float
+    q_arm: NDArray[np.float64] = field(repr=False)
+    finger_angles: NDArray[np.float64] = field(repr=False)
+
+
+@dataclass(frozen=True)
+class RigidCollision:
+    """Ground truth: a rigid link (arm or proximal link) began touching the table or an object.
+
+    Attributes:
+        t: simulation time [s] of the first contact step.
+        link: the robot link (``panda_link0..8`` or ``finger_proximal``).
+        other: ``"table"`` or the object's name.
+        depth: penetration [m] at onset (>= 0).
+
+    """
+
+    t: float
+    link: str
+    other: str
+    depth: float
+
+
+@dataclass(frozen=True)
+class WorldOptions:
+    """Options of :class:`World`.
+
+    Attributes:
+        time_step: fixed physics step [s].
+        gui: open pybullet's GUI instead of DIRECT.
+        q_start: arm configuration at reset (7,) [rad].
+        finger: the finger's description.
+        noise: sensor noise model.
+        gravity: gravitational acceleration [m/s^2] (along -z).
+        friction: lateral friction coefficient of the finger and objects [-].
+        position_gain: pybullet position-motor gain of the arm [-].
+        velocity_gain: pybullet velocity gain of the arm [-].
+
+    """
+
+    time_step: float = 1.0 / 240.0
+    gui: bool = False
+    q_start: tuple[float, ...] = READY_Q
+    finger: FingerSpec = field(default_factory=FingerSpec)
+    noise: NoiseModel = field(default_factory=NoiseModel)
+    gravity: float = 9.81
+    friction: float = 0.5
+    position_gain: float = 0.3
+    velocity_gain: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.time_step) and 0.0 < self.time_step <= 0.02):
+            raise SimError(f"time_step must be in (0, 0.02] s, got {self.time_step!r}")
+        if len(self.q_start) != 7:
+            raise SimError(f"q_start needs 7 joint angles [rad], got {self.q_start!r}")
+
+
+class World:
+    """A deterministic pybullet world for one finger-on-arm episode.
+
+    Args:
+        objects: object specs (DESIGN.md's form; see :mod:`sim.objects`).
+        options: world options.
+        seed: seed of the sensor noise (see :meth:`reset`).
+
+    Raises:
+        ObjectSpecError, ObjectPlacementError: an object cannot be built or placed.
+
+    """
+
+    def __init__(self, objects: Sequence[Mapping[str, Any]] = (),
+                 options: WorldOptions | None = None, seed: int = 0) -> None:
+        self.options = WorldOptions() if options is None else options
+        opts = self.options
+        self.spec = opts.finger
+        self._cid = pb.connect(pb.GUI if opts.gui else pb.DIRECT)
+        try:
+            self._setup(objects)
+        except BaseException:
+            self.close()
+            raise
+        self.reset(seed)
+
+    # ------------------------------------------------------------------ construction
+    def _setup(self, objects: Sequence[Mapping[str, Any]]) -> None:
+        opts, cid = self.options, self._cid
+        pb.setTimeStep(opts.time_step, physicsClientId=cid)
+        pb.setGravity(0.0, 0.0, -opts.gravity, physicsClientId=cid)
+        pb.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=cid)
+        table_col = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=cid)
+        self.table = pb.createMultiBody(0.0, table_col, physicsClientId=cid)
+        flags = pb.URDF_USE_INERTIA_FROM_FILE
+        if not opts.gui:
+            flags |= pb.URDF_IGNORE_VISUAL_SHAPES
+        self.robot = pb.loadURDF(str(panda_finger_urdf(self.spec)), useFixedBase=True,
+                                 flags=flags, physicsClientId=cid)
+        info = [pb.getJointInfo(self.robot, i, physicsClientId=cid)
+                for i in range(pb.getNumJoints(self.robot, physicsClientId=cid))]
+        by_joint = {row[1].decode(): row[0] for row in info}
+        self.link_names: dict[int, str] = {-1: "panda_link0"}
+        self.link_names.update({row[0]: row[12].decode() for row in info})
+        self._arm = [by_joint[j] for j in ARM_JOINTS]
+        self._finger = [by_joint[j] for j in self.spec.JOINTS]
+        self._all = self._arm + self._finger
+        self._efforts = [info[j][10] for j in self._arm]
+        self.arm_lower = np.array([info[j][8] for j in self._arm])
+        self.arm_upper = np.array([info[j][9] for j in self._arm])
+        self._sensing = {i for i, n in self.link_names.items()
+                         if n in (*self.spec.SENSING_LINKS, KNUCKLE_LINK)}
+        for link in self.link_names:
+            pb.changeDynamics(self.robot, link, linearDamping=0.0, angularDamping=0.0,
+                              lateralFriction=self.options.friction, physicsClientId=cid)
+        for j in self._finger:
+            pb.changeDynamics(self.robot, j, jointDamping=0.0, physicsClientId=cid)
+        q0 = np.asarray(self.options.q_start, dtype=np.float64)
+        for j, v in zip(self._all, [*q0, 0.0, 0.0], strict=True):
+            pb.resetJointState(self.robot, j, v, 0.0, physicsClientId=cid)
+        self.objects: list[PlacedObject] = []
+        for spec in objects:
+            obj = create_object(spec, cid)
+            pb.changeDynamics(obj.body, -1, lateralFriction=self.options.friction,
+                              physicsClientId=cid)
+            check_clear_of(obj, self.robot, cid)
+            self.objects.append(obj)
+        self._names = {self.table: TABLE_NAME, **{o.body: o.name for o in self.objects}}
+        self._state0 = pb.saveState(physicsClientId=cid)
+
+    # ------------------------------------------------------------------ episode
+    def reset(self, seed: int | None = None) -> Observation:
+        """Restore the start state (arm at ``q_start``, finger straight, time 0).
+
+        Args:
+            seed: reseeds the sensor noise; None keeps the current generator.
+
+        """
+        cid = self._cid
+        pb.restoreState(self._state0, physicsClientId=cid)
+        pb.setJointMotorControlArray(self.robot, self._finger, pb.VELOCITY_CONTROL,
+                                     forces=[0.0, 0.0], physicsClientId=cid)
+        if seed is not None or not hasattr(self, "_rng"):
+            self._rng = np.random.default_rng(seed)
+        self._steps = 0
+        q0 = np.asarray(self.options.q_start, dtype=np.float64)
+        self._follower = PathFollower(q0)
+        self._active: set[tuple[int, int]] = set()
+        self.rigid_collisions: list[RigidCollision] = []
+        self.max_sensing_penetration = 0.0
+        self._read_state()
+        rate = self.options.noise.sample_rate
+        self._next_sample = 0.0 if rate is None else 1.0 / rate
+        self._obs = self._sample(force=True)
+        return self._obs
+
+    @property
+    def time(self) -> float:
+        """Simulation time [s] since reset."""
+        return self._steps * self.options.time_step
+
+    @property
+    def path_done(self) -> bool:
+        """True when the arm's reference has reached the last commanded waypoint."""
+        return self._follower.done(self.time)
+
+    @property
+    def rigid_collision_count(self) -> int:
+        """Number of rigid-collision events since reset (ground truth)."""
+        return len(self.rigid_collisions)
+
+    def step(self, command: JointPath | None = None) -> Observation:
+        """Advance one time step; a ``command`` replaces the path being followed.
+
+        Returns the latest sensor reading (held between samples and on dropouts).
+        """
+        cid, opts = self._cid, self.options
+        if command is not None:
+            self._follower.set_path(command, self.time, self.arm_lower, self.arm_upper)
+        q_ref, qd_ref = self._follower.reference(self.time + opts.time_step)
+        pb.setJointMotorControlArray(
+            self.robot, self._arm, pb.POSITION_CONTROL, targetPositions=q_ref.tolist(),
+            targetVelocities=qd_ref.tolist(), forces=self._efforts,
+            positionGains=[opts.position_gain] * 7, velocityGains=[opts.velocity_gain] * 7,
+            physicsClientId=cid)
+        theta, theta_dot = self._q[7:], self._qd[7:]
+        tau = -self.spec.stiffness * theta - self.spec.damping * theta_dot
+        pb.setJointMotorControlArray(self.robot, self._finger, pb.TORQUE_CONTROL,
+                                     forces=tau.tolist(), physicsClientId=cid)
+        pb.stepSimulation(physicsClientId=cid)
+        self._steps += 1
+        self._read_state()
+        self._monitor()
+        self._obs = self._sample()
+        return self._obs
+
+    def run(self, command: JointPath, max_time: float = math.inf) -> Observation:
+        """Step until ``command``'s path is done (or ``max_time`` [s] more has passed)."""
+        obs = self.step(command)
+        end = self.time + max_time
+        while not self.path_done and self.time < end:
+            obs = self.step()
+        return obs
+
+    # ------------------------------------------------------------------ sensors
+    def _read_state(self) -> None:
+        states = pb.getJointStates(self.robot, self._all, physicsClientId=self._cid)
+        self._q = np.array([s[0] for s in states])
+        self._qd = np.array([s[1] for s in states])
+
+    def _sample(self, force: bool = False) -> Observation:
+        noise = self.options.noise
+        if not force:
+            if noise.sample_rate is not None:
+                if self.time + 1e-12 < self._next_sample:
+                    return self._obs
+                self._next_sample += 1.0 / noise.sample_rate
+            if noise.dropout_probability > 0.0 and self._rng.random() < noise.dropout_probability:
+                return self._obs
+        q_arm = self._q[:7].copy()
+        fa = self._q[7:].copy()
+        if noise.arm_joint_bound > 0.0:
+            q_arm += self._rng.uniform(-noise.arm_joint_bound, noise.arm_joint_bound, 7)
+        if noise.finger_angle_bound > 0.0:
+            fa += self._rng.uniform(-noise.finger_angle_bound, noise.finger_angle_bound, 2)
+        q_arm.setflags(write=False)
+        fa.setflags(write=False)
+        return Observation(self.time, q_arm, fa)
+
+    # ------------------------------------------------------------------ ground truth
+    def true_state(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Ground truth ``(q_arm (7,), finger_angles (2,))`` [rad] (metrics and tests only)."""
+        return self._q[:7].copy(), self._q[7:].copy()
+
+    def _monitor(self) -> None:
+        active: set[tuple[int, int]] = set()
+        for p in pb.getContactPoints(bodyA=self.robot, physicsClientId=self._cid):
+            other, link, depth = p[2], p[3], -p[8]
+            if other not in self._names:
+                continue
+            if link in self._sensing:
+                self.max_sensing_penetration = max(self.max_sensing_penetration, depth)
+                continue
+            if link == -1 and other == self.table:
+                continue  # the base stands on the table
+            key = (link, other)
+            if key not in active and key not in self._active:
+                self.rigid_collisions.append(RigidCollision(
+                    self.time, self.link_names[link], self._names[other], max(depth, 0.0)))
+            active.add(key)
+        self._active = active
+
+    def sensing_contacts(self) -> list[tuple[str, NDArray[np.float64], float]]:
+        """Ground truth contacts of the distal link: ``(other, world point [m], depth [m])``."""
+        out = []
+        for p in pb.getContactPoints(bodyA=self.robot, physicsClientId=self._cid):
+            if p[3] in self._sensing and p[2] in self._names:
+                out.append((self._names[p[2]], np.array(p[5]), -p[8]))
+        return out
+
+    def object_poses(self) -> list[NDArray[np.float64]]:
+        """Read back each object's world pose (4x4) from pybullet (ground truth)."""
+        out = []
+        for obj in self.objects:
+            pos, quat = pb.getBasePositionAndOrientation(obj.body, physicsClientId=self._cid)
+            T = np.eye(4)
+            T[:3, :3] = np.array(pb.getMatrixFromQuaternion(quat)).reshape(3, 3)
+            T[:3, 3] = pos
+            out.append(T)
+        return out
+
+    # ------------------------------------------------------------------ lifetime
+    def close(self) -> None:
+        """Disconnect the physics client (idempotent)."""
+        if getattr(self, "_cid", -1) >= 0:
+            try:
+                pb.disconnect(physicsClientId=self._cid)
+            except pb.error:
+                pass
+            self._cid = -1
+
+    def __enter__(self) -> World:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        self.close()
