@@ -22,6 +22,8 @@ cube lies in the link shrunk by the margin:
 
 from __future__ import annotations
 
+import math
+
 import numba as nb
 import numpy as np
 
@@ -147,7 +149,7 @@ def _collapse_leaf_if_uniform(top, mids, leaves, mid_free, leaf_free, meta, bi, 
     _set_block_uniform(top, mids, leaves, mid_free, leaf_free, meta, bi, bj, bk, first)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _box_pred(R, p, hs, cx, cy, cz):  # type: ignore[no-untyped-def]
     for a in range(3):
         d = R[0, a] * (cx - p[0]) + R[1, a] * (cy - p[1]) + R[2, a] * (cz - p[2])
@@ -157,42 +159,77 @@ def _box_pred(R, p, hs, cx, cy, cz):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True)
-def box_column_interval(R, p, hs, cx, cy, oz, res, nz):  # type: ignore[no-untyped-def]
-    """First and last k whose voxel centre passes the box predicate in column (cx, cy).
+def _index_range(center, extent, origin, res, n):  # type: ignore[no-untyped-def]
+    lo = int(math.floor((center - extent - origin) / res - 0.5)) - 1
+    hi = int(math.ceil((center + extent - origin) / res - 0.5)) + 1
+    return max(lo, 0), min(hi, n - 1)
 
-    Analytic slab clipping gives the interval; its ends are then checked and moved
-    with the exact predicate, so the answer equals a voxel-by-voxel evaluation.
-    Returns (1, 0) for an empty column.
+
+@nb.njit(cache=True, inline="always")
+def _near_integer(x):  # type: ignore[no-untyped-def]
+    f = x - math.floor(x)
+    return f < 1e-6 or f > 1.0 - 1e-6
+
+
+@nb.njit(cache=True)
+def box_shrunk_half_extents(R, h, margin, res):  # type: ignore[no-untyped-def]
+    """Half-extents the voxel centre must satisfy on each box axis (see module doc)."""
+    hs = np.empty(3)
+    for a in range(3):
+        s = (abs(R[0, a]) + abs(R[1, a])) + abs(R[2, a])
+        hs[a] = h[a] - margin - 0.5 * res * s
+    return hs
+
+
+@nb.njit(cache=True)
+def _column_interval(R, p, hs, w, cx, cy, oz, res, nz, c0):  # type: ignore[no-untyped-def]
+    """Voxels k of column (cx, cy) whose centres pass the box predicate.
+
+    Slab clipping in k units. Returns ``(lo, hi, lo_f, hi_f, settle)``; (1, 0)
+    is an empty column. When ``settle`` is True an end falls within 1e-6 voxel of
+    an integer or is set by a nearly level box axis, and the caller must settle
+    it with :func:`_settle` (kept out of this function: calling it from here
+    makes the common path five times slower in numba).
     """
-    flo = -np.inf
-    fhi = np.inf
+    klo_f = -np.inf
+    khi_f = np.inf
+    lo_exact = False
+    hi_exact = False
+    level = False
     for a in range(3):
         A = R[0, a] * (cx - p[0]) + R[1, a] * (cy - p[1])
-        s = R[2, a]
-        if abs(s) < 1e-12:
+        if w[a] == 0.0:
             if abs(A) > hs[a] + 1e-9:
-                return 1, 0
+                return 1, 0, 0.0, 0.0, False
+            if abs(A) > hs[a] - 1e-9:
+                level = True
             continue
-        z1 = (-hs[a] - A) / s + p[2]
-        z2 = (hs[a] - A) / s + p[2]
-        if z1 > z2:
-            z1, z2 = z2, z1
-        if z1 > flo:
-            flo = z1
-        if z2 < fhi:
-            fhi = z2
-    if flo == -np.inf or fhi == np.inf:
-        # column along an axis-parallel slab direction: fall back to the whole column
-        flo = oz
-        fhi = oz + nz * res
-    klo_f = (flo - oz) / res - 0.5
-    khi_f = (fhi - oz) / res - 0.5
+        u = (hs[a] - A) * w[a] + c0
+        v = (-hs[a] - A) * w[a] + c0
+        if u > v:
+            u, v = v, u
+        steep = abs(R[2, a]) >= 1e-3
+        if u > klo_f:
+            klo_f = u
+            lo_exact = steep
+        if v < khi_f:
+            khi_f = v
+            hi_exact = steep
     if khi_f < -1.0 or klo_f > nz:
-        return 1, 0
-    klo = max(int(np.ceil(klo_f)), 0)
-    khi = min(int(np.floor(khi_f)), nz - 1)
+        return 1, 0, 0.0, 0.0, False
+    klo = max(int(math.ceil(klo_f)), 0)
+    khi = min(int(math.floor(khi_f)), nz - 1)
+    if level or not lo_exact or not hi_exact or _near_integer(klo_f) or _near_integer(khi_f):
+        return klo, khi, klo_f, khi_f, True
     if klo > khi:
-        kc = min(max(int(np.floor(0.5 * (klo_f + khi_f) + 0.5)), 0), nz - 1)
+        return 1, 0, 0.0, 0.0, False
+    return klo, khi, klo_f, khi_f, False
+
+
+@nb.njit(cache=True)
+def _settle(R, p, hs, cx, cy, oz, res, nz, klo, khi, klo_f, khi_f):  # type: ignore[no-untyped-def]
+    if klo > khi:
+        kc = min(max(int(math.floor(0.5 * (klo_f + khi_f) + 0.5)), 0), nz - 1)
         if khi_f - klo_f > -2.0 and _box_pred(R, p, hs, cx, cy, oz + (kc + 0.5) * res):
             klo = kc
             khi = kc
@@ -212,24 +249,21 @@ def box_column_interval(R, p, hs, cx, cy, oz, res, nz):  # type: ignore[no-untyp
 
 
 @nb.njit(cache=True)
-def _index_range(center, extent, origin, res, n):  # type: ignore[no-untyped-def]
-    lo = int(np.floor((center - extent - origin) / res - 0.5)) - 1
-    hi = int(np.ceil((center + extent - origin) / res - 0.5)) + 1
-    return max(lo, 0), min(hi, n - 1)
-
-
-@nb.njit(cache=True)
-def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, R, p, hs):  # type: ignore[no-untyped-def]
-    """Set Empty every voxel whose centre passes the box predicate with shrunk half-extents hs.
+def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, R, p, h, margin):  # type: ignore[no-untyped-def]
+    """Set Empty every voxel wholly inside the box of half-extents h shrunk by margin.
 
     Returns (status, voxels newly Empty, of which were PossibleContact/Contact).
     """
     nx, ny, nz = shape[0], shape[1], shape[2]
+    hs = box_shrunk_half_extents(R, h, margin, res)
     if hs[0] < 0.0 or hs[1] < 0.0 or hs[2] < 0.0:
         return 0, 0, 0
     ext = np.empty(3)
+    w = np.empty(3)
     for x in range(3):
         ext[x] = abs(R[x, 0]) * hs[0] + abs(R[x, 1]) * hs[1] + abs(R[x, 2]) * hs[2]
+        w[x] = 1.0 / (R[2, x] * res) if abs(R[2, x]) >= 1e-12 else 0.0
+    c0 = (p[2] - origin[2]) / res - 0.5
     i0, i1 = _index_range(p[0], ext[0], origin[0], res, nx)
     j0, j1 = _index_range(p[1], ext[1], origin[1], res, ny)
     k0, k1 = _index_range(p[2], ext[2], origin[2], res, nz)
@@ -262,7 +296,11 @@ def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, 
                         hi[li, lj] = 0
                         continue
                     cy = origin[1] + (j + 0.5) * res
-                    a, b = box_column_interval(R, p, hs, cx, cy, origin[2], res, nz)
+                    a, b, af, bf, settle = _column_interval(
+                        R, p, hs, w, cx, cy, origin[2], res, nz, c0
+                    )
+                    if settle:
+                        a, b = _settle(R, p, hs, cx, cy, origin[2], res, nz, a, b, af, bf)
                     lo[li, lj] = a
                     hi[li, lj] = b
                     if a <= b:
@@ -341,9 +379,9 @@ def sdf_value(kind, params, grid, grid_origin, grid_spacing, d0, d1, d2):  # typ
     if kind == SHAPE_SPHERE:
         return np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - params[0]
     # mesh: nearest grid sample, raised by the largest distance to it
-    gi = int(np.floor((d0 - grid_origin[0]) / grid_spacing + 0.5))
-    gj = int(np.floor((d1 - grid_origin[1]) / grid_spacing + 0.5))
-    gk = int(np.floor((d2 - grid_origin[2]) / grid_spacing + 0.5))
+    gi = int(math.floor((d0 - grid_origin[0]) / grid_spacing + 0.5))
+    gj = int(math.floor((d1 - grid_origin[1]) / grid_spacing + 0.5))
+    gk = int(math.floor((d2 - grid_origin[2]) / grid_spacing + 0.5))
     if gi < 0 or gj < 0 or gk < 0:
         return np.inf
     if gi >= grid.shape[0] or gj >= grid.shape[1] or gk >= grid.shape[2]:

@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from explorer import kernels as K
 from explorer.exceptions import InvalidInputError, TargetVolumeError
 from explorer.link_voxels import LinkVoxelizer
-from robots.poses import as_pose
+from robots.poses import as_pose_fast
 
 #: Largest number of voxels a target volume may hold (int64 keys stay exact far above).
 MAX_VOXELS = 1 << 42
@@ -241,16 +241,16 @@ class VoxelMap:
             raise InvalidInputError(
                 f"link prepared for resolution {link.resolution} m, map has {self.resolution} m"
             )
-        T = as_pose(pose, "link pose")
-        R = np.ascontiguousarray(T[:3, :3])
-        p = np.ascontiguousarray(T[:3, 3])
+        T = as_pose_fast(pose, "link pose")
+        R = T[:3, :3]
+        p = T[:3, 3]
         emptied = contact = 0
         while True:
             if link.kind == K.SHAPE_BOX:
-                hs = link.box_shrunk_half_extents(R)
                 status, e, c = K.sweep_box(
-                    *self._pools(), self._shape, self._origin, self.resolution, R, p, hs
-                )
+                    *self._pools(), self._shape, self._origin, self.resolution, R, p,
+                    link.params, link.margin,
+                )  # fmt: skip
             else:
                 status, e, c = K.sweep_sdf(
                     *self._pools(), self._shape, self._origin, self.resolution, R, p,

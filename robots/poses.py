@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -87,3 +88,42 @@ def invert(T: NDArray) -> NDArray[np.float64]:
     Ti[:3, :3] = T[:3, :3].T
     Ti[:3, 3] = -T[:3, :3].T @ T[:3, 3]
     return Ti
+
+
+@nb.njit(cache=True)
+def _pose_status(T):  # type: ignore[no-untyped-def]
+    for i in range(4):
+        for j in range(4):
+            if not np.isfinite(T[i, j]):
+                return 1
+    for i in range(3):
+        for j in range(3):
+            d = T[0, i] * T[0, j] + T[1, i] * T[1, j] + T[2, i] * T[2, j]
+            if abs(d - (1.0 if i == j else 0.0)) > ORTHONORMAL_TOLERANCE:
+                return 1
+    det = (
+        T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1])
+        - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
+        + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0])
+    )
+    if det < 0.0:
+        return 1
+    if T[3, 0] != 0.0 or T[3, 1] != 0.0 or T[3, 2] != 0.0 or T[3, 3] != 1.0:
+        return 1
+    return 0
+
+
+def as_pose_fast(pose: ArrayLike, name: str = "pose") -> NDArray[np.float64]:
+    """Like :func:`as_pose` but without a copy when ``pose`` is already a valid float64 4x4.
+
+    For hot loops: the caller must not mutate the returned array while it is in use.
+    """
+    if (
+        isinstance(pose, np.ndarray)
+        and pose.shape == (4, 4)
+        and pose.dtype == np.float64
+        and pose.flags.c_contiguous
+        and _pose_status(pose) == 0
+    ):
+        return pose
+    return as_pose(pose, name)
