@@ -176,6 +176,6 @@ def deflection_angle(finger_angles: ArrayLike) -> float:
     ``trace(R) = cos(a) + cos(b) + cos(a) cos(b)``. (The bend of the finger axis
     alone, ``arccos(cos(a) cos(b))``, is never larger.)
     """
-    a, b = np.asarray(finger_angles, dtype=np.float64).reshape(2)
-    ca, cb = np.cos(a), np.cos(b)
-    return float(np.arccos(np.clip((ca + cb + ca * cb - 1.0) / 2.0, -1.0, 1.0)))
+    a, b = (float(v) for v in np.asarray(finger_angles, dtype=np.float64).reshape(2))
+    ca, cb = math.cos(a), math.cos(b)
+    return math.acos(min(1.0, max(-1.0, (ca + cb + ca * cb - 1.0) / 2.0)))

@@ -17,3 +17,7 @@ class ObjectPlacementError(SimError, ValueError):
 
 class CommandError(SimError, ValueError):
     """A control command is malformed (wrong shape, outside joint limits, bad speed)."""
+
+
+class OptionsError(SimError, ValueError):
+    """World options or a noise model hold an impossible value."""

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 
 from robots.kinematics import FingerArmKinematics
-from sim.exceptions import SimError
+from sim.exceptions import OptionsError
 
 
 @dataclass(frozen=True)
@@ -35,11 +35,13 @@ class NoiseModel:
         for name in ("arm_joint_bound", "finger_angle_bound"):
             v = getattr(self, name)
             if not math.isfinite(v) or v < 0.0:
-                raise SimError(f"NoiseModel.{name} must be finite and >= 0 [rad], got {v!r}")
+                raise OptionsError(f"NoiseModel.{name} must be finite and >= 0 [rad], got {v!r}")
         if self.sample_rate is not None and not (self.sample_rate > 0.0):
-            raise SimError(f"NoiseModel.sample_rate must be positive [Hz], got {self.sample_rate}")
+            raise OptionsError(
+                f"NoiseModel.sample_rate must be positive [Hz], got {self.sample_rate}"
+            )
         if not 0.0 <= self.dropout_probability < 1.0:
-            raise SimError(
+            raise OptionsError(
                 f"NoiseModel.dropout_probability must be in [0, 1), got {self.dropout_probability}"
             )
 
@@ -65,7 +67,7 @@ class NoiseModel:
         """Preset by name: ``"none"`` or ``"paper"``."""
         presets = {"none": cls.none, "paper": cls.paper}
         if name not in presets:
-            raise SimError(f"unknown noise preset {name!r}; known: {', '.join(presets)}")
+            raise OptionsError(f"unknown noise preset {name!r}; known: {', '.join(presets)}")
         return presets[name]()
 
 

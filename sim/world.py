@@ -26,17 +26,29 @@ from numpy.typing import NDArray
 from robots.finger import FingerSpec
 from robots.urdf import ARM_JOINTS, KNUCKLE_LINK, panda_finger_urdf
 from sim.control import JointPath, PathFollower
-from sim.exceptions import SimError
+from sim.exceptions import OptionsError
 from sim.noise import NoiseModel
 from sim.objects import PlacedObject, check_clear_of, create_object
 
 #: Arm start pose [rad]: the finger points straight down, tip about 0.48 m above the table.
 READY_Q: tuple[float, ...] = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
-#: Observed bound [m] on how far a link penetrates an object it presses on in this
-#: simulator at the default settings (sensing contacts up to the joint limit);
-#: see tests/sim/test_world.py. The sweeper's margin must cover it.
+#: Observed bound [m] on how far the distal link penetrates an object it presses on at
+#: the default settings, while the deflection is within the joint limits (measured
+#: about 0.03 mm; see tests/sim/test_world.py). Past the limits the arm pushes the
+#: finger rigidly (recorded as an END_STOP_LINK rigid collision) and penetration can
+#: reach several mm. The sweeper's margin must cover this tolerance.
 CONTACT_PENETRATION_TOLERANCE = 1e-3
 TABLE_NAME = "table"
+#: Half extents [m] of the table slab; its top face is the plane z = 0.
+TABLE_HALF_EXTENTS = (2.0, 2.0, 0.05)
+#: Stiffness [N m/rad] and damping [N m s/rad] of the finger's end stops beyond the joint
+#: limits (20x the default joint stiffness; stable for time steps up to about 1/240 s).
+END_STOP_STIFFNESS = 2.0
+END_STOP_DAMPING = 4e-3
+#: ``RigidCollision.link`` of a distal-link contact while the finger is past its joint
+#: limits: the compliance is used up, so the contact is as catastrophic as a rigid one.
+END_STOP_LINK = "finger_end_stop"
+_END_STOP = -100
 
 
 @dataclass(frozen=True)
@@ -62,7 +74,8 @@ class RigidCollision:
 
     Attributes:
         t: simulation time [s] of the first contact step.
-        link: the robot link (``panda_link0..8`` or ``finger_proximal``).
+        link: the robot link (``panda_link0..8``, ``finger_proximal``), or
+            ``END_STOP_LINK`` for a distal contact pressed past the joint limits.
         other: ``"table"`` or the object's name.
         depth: penetration [m] at onset (>= 0).
 
@@ -103,9 +116,9 @@ class WorldOptions:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.time_step) and 0.0 < self.time_step <= 0.02):
-            raise SimError(f"time_step must be in (0, 0.02] s, got {self.time_step!r}")
+            raise OptionsError(f"time_step must be in (0, 0.02] s, got {self.time_step!r}")
         if len(self.q_start) != 7:
-            raise SimError(f"q_start needs 7 joint angles [rad], got {self.q_start!r}")
+            raise OptionsError(f"q_start needs 7 joint angles [rad], got {self.q_start!r}")
 
 
 class World:
@@ -140,8 +153,13 @@ class World:
         pb.setTimeStep(opts.time_step, physicsClientId=cid)
         pb.setGravity(0.0, 0.0, -opts.gravity, physicsClientId=cid)
         pb.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=cid)
-        table_col = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=cid)
-        self.table = pb.createMultiBody(0.0, table_col, physicsClientId=cid)
+        # A thin slab rather than an infinite plane: the plane's AABB would overlap every
+        # link and cost a narrow-phase test per link and step.
+        table_col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=TABLE_HALF_EXTENTS,
+                                            physicsClientId=cid)
+        self.table = pb.createMultiBody(0.0, table_col, basePosition=[0.0, 0.0,
+                                                                      -TABLE_HALF_EXTENTS[2]],
+                                        physicsClientId=cid)
         flags = pb.URDF_USE_INERTIA_FROM_FILE
         if not opts.gui:
             flags |= pb.URDF_IGNORE_VISUAL_SHAPES
@@ -156,6 +174,13 @@ class World:
         self._finger = [by_joint[j] for j in self.spec.JOINTS]
         self._all = self._arm + self._finger
         self._efforts = [info[j][10] for j in self._arm]
+        self._finger_lo = [lim[0] for lim in self.spec.joint_limits]
+        self._finger_hi = [lim[1] for lim in self.spec.joint_limits]
+        self._kp = [self.options.position_gain] * 7
+        noise = self.options.noise
+        self._bound = np.repeat([noise.arm_joint_bound, noise.finger_angle_bound], (7, 2))
+        self._noisy = bool(np.any(self._bound > 0.0))
+        self._kd = [self.options.velocity_gain] * 7
         self.arm_lower = np.array([info[j][8] for j in self._arm])
         self.arm_upper = np.array([info[j][9] for j in self._arm])
         self._sensing = {i for i, n in self.link_names.items()
@@ -198,6 +223,7 @@ class World:
         self._active: set[tuple[int, int]] = set()
         self.rigid_collisions: list[RigidCollision] = []
         self.max_sensing_penetration = 0.0
+        self.in_sensing_contact = False
         self._read_state()
         rate = self.options.noise.sample_rate
         self._next_sample = 0.0 if rate is None else 1.0 / rate
@@ -231,12 +257,19 @@ class World:
         pb.setJointMotorControlArray(
             self.robot, self._arm, pb.POSITION_CONTROL, targetPositions=q_ref.tolist(),
             targetVelocities=qd_ref.tolist(), forces=self._efforts,
-            positionGains=[opts.position_gain] * 7, velocityGains=[opts.velocity_gain] * 7,
-            physicsClientId=cid)
-        theta, theta_dot = self._q[7:], self._qd[7:]
-        tau = -self.spec.stiffness * theta - self.spec.damping * theta_dot
+            positionGains=self._kp, velocityGains=self._kd, physicsClientId=cid)
+        k, c = self.spec.stiffness, self.spec.damping
+        tau = []
+        for i in (7, 8):  # scalar maths: two joints, every step
+            theta, theta_dot = float(self._q[i]), float(self._qd[i])
+            t = -k * theta - c * theta_dot
+            # End stops: pybullet's URDF limits are soft, so add a stiff spring past them.
+            over = theta - min(max(theta, self._finger_lo[i - 7]), self._finger_hi[i - 7])
+            if over != 0.0:
+                t -= END_STOP_STIFFNESS * over + END_STOP_DAMPING * theta_dot
+            tau.append(t)
         pb.setJointMotorControlArray(self.robot, self._finger, pb.TORQUE_CONTROL,
-                                     forces=tau.tolist(), physicsClientId=cid)
+                                     forces=tau, physicsClientId=cid)
         pb.stepSimulation(physicsClientId=cid)
         self._steps += 1
         self._read_state()
@@ -267,12 +300,10 @@ class World:
                 self._next_sample += 1.0 / noise.sample_rate
             if noise.dropout_probability > 0.0 and self._rng.random() < noise.dropout_probability:
                 return self._obs
-        q_arm = self._q[:7].copy()
-        fa = self._q[7:].copy()
-        if noise.arm_joint_bound > 0.0:
-            q_arm += self._rng.uniform(-noise.arm_joint_bound, noise.arm_joint_bound, 7)
-        if noise.finger_angle_bound > 0.0:
-            fa += self._rng.uniform(-noise.finger_angle_bound, noise.finger_angle_bound, 2)
+        reading = self._q.copy()
+        if self._noisy:
+            reading += self._bound * self._rng.uniform(-1.0, 1.0, 9)
+        q_arm, fa = reading[:7], reading[7:]
         q_arm.setflags(write=False)
         fa.setflags(write=False)
         return Observation(self.time, q_arm, fa)
@@ -284,19 +315,26 @@ class World:
 
     def _monitor(self) -> None:
         active: set[tuple[int, int]] = set()
+        self.in_sensing_contact = False
+        at_stop = any(not lo <= float(th) <= hi for th, lo, hi in
+                      zip(self._q[7:], self._finger_lo, self._finger_hi, strict=True))
         for p in pb.getContactPoints(bodyA=self.robot, physicsClientId=self._cid):
             other, link, depth = p[2], p[3], -p[8]
             if other not in self._names:
                 continue
             if link in self._sensing:
-                self.max_sensing_penetration = max(self.max_sensing_penetration, depth)
-                continue
+                self.in_sensing_contact = True
+                if not at_stop:
+                    self.max_sensing_penetration = max(self.max_sensing_penetration, depth)
+                    continue
+                link = _END_STOP  # pressed past the limit: the finger is rigid now
             if link == -1 and other == self.table:
                 continue  # the base stands on the table
             key = (link, other)
             if key not in active and key not in self._active:
                 self.rigid_collisions.append(RigidCollision(
-                    self.time, self.link_names[link], self._names[other], max(depth, 0.0)))
+                    self.time, END_STOP_LINK if link == _END_STOP else self.link_names[link],
+                    self._names[other], max(depth, 0.0)))
             active.add(key)
         self._active = active
 

@@ -1,0 +1,106 @@
+import numpy as np
+import pybullet as pb
+import pytest
+
+from robots.finger import FingerSpec
+from sim.exceptions import ObjectPlacementError, ObjectSpecError
+from sim.world import READY_Q, World
+
+
+def _specs(files):
+    return [
+        {"kind": "box", "size": [0.06, 0.04, 0.08], "position": [0.5, 0.0], "yaw": 0.3},
+        {"kind": "cylinder", "radius": 0.025, "height": 0.08, "position": [0.5, 0.1]},
+        {"kind": "sphere", "radius": 0.03, "position": [0.5, -0.1, 0.03]},
+        {"kind": "l_block", "position": [0.6, 0.0], "yaw": 1.0},
+        {"kind": "u_channel", "position": [0.6, 0.15], "scale": 1.5},
+        {"kind": "mesh", "path": str(files["obj"]), "position": [0.6, -0.15], "scale": 0.5},
+        {"kind": "mesh", "path": str(files["stl"]), "position": [0.7, 0.0]},
+        {"kind": "urdf", "path": str(files["urdf"]), "position": [0.7, 0.15], "yaw": 0.2},
+    ]
+
+
+def test_every_object_kind_loads_and_rests_on_the_table(mesh_files):
+    with World(_specs(mesh_files)) as world:
+        assert len(world.objects) == 8
+        for obj in world.objects:
+            lo, _ = pb.getAABB(obj.body, -1, physicsClientId=world._cid)
+            assert lo[2] > -0.002, obj.name  # the AABB carries a small margin
+            if obj.shape is not None:
+                pts = obj.shape.to_trimesh().vertices @ obj.pose[:3, :3].T + obj.pose[:3, 3]
+                assert pts[:, 2].min() == pytest.approx(0.0, abs=1e-9)
+            assert len(obj.placement["position"]) == 3
+
+
+def test_placement_records_what_was_used(mesh_files):
+    with World([{"kind": "u_channel", "position": [0.6, 0.1], "yaw": 0.5, "scale": 2.0}]) as w:
+        p = w.objects[0].placement
+        assert p["kind"] == "u_channel" and p["scale"] == 2.0 and p["yaw"] == 0.5
+        assert p["position"][2] == pytest.approx(0.06)  # half of the scaled 0.06 m height
+
+
+def test_concave_mesh_collides_as_its_triangles_not_its_hull():
+    with World([{"kind": "u_channel", "position": [0.6, 0.0, 0.03]}]) as world:
+        cid = world._cid
+        probe = pb.createMultiBody(
+            0.0, pb.createCollisionShape(pb.GEOM_SPHERE, radius=0.005, physicsClientId=cid),
+            basePosition=[0.6, 0.01, 0.03], physicsClientId=cid)
+        # Inside the channel's slot: inside the convex hull, outside the solid.
+        assert pb.getClosestPoints(probe, world.objects[0].body, 0.0, physicsClientId=cid) == ()
+        pb.resetBasePositionAndOrientation(probe, [0.6, -0.007, 0.03], [0, 0, 0, 1],
+                                           physicsClientId=cid)
+        pts = pb.getClosestPoints(probe, world.objects[0].body, 0.0, physicsClientId=cid)
+        assert pts and min(p[8] for p in pts) == pytest.approx(-0.002, abs=1e-4)  # base face
+
+
+@pytest.mark.parametrize(
+    ("spec", "match"),
+    [
+        ({"kind": "mesh", "path": "/nonexistent/thing.obj"}, "thing.obj does not exist"),
+        ({"kind": "urdf", "path": "/nonexistent/thing.urdf"}, "thing.urdf does not exist"),
+        ({"kind": "mesh", "path": "GARBAGE"}, "garbage.obj"),
+        ({"kind": "urdf", "path": "BAD_URDF"}, "bad.urdf could not be loaded"),
+        ({"kind": "mesh", "path": "OBJ", "scale": 0.0}, "scale must be positive, got 0.0"),
+        ({"kind": "mesh", "path": "STL", "scale": -2}, "scale must be positive, got -2"),
+        ({"kind": "urdf", "path": "URDF", "scale": 0}, "scale must be positive"),
+        ({"kind": "l_block", "scale": -1}, "scale must be positive"),
+        ({"kind": "mesh", "path": "URDF"}, "expected one of"),
+        ({"kind": "teapot"}, "unknown object kind 'teapot'"),
+        ({"kind": "box", "size": [0.1, 0.1]}, "box needs 'size'"),
+        ({"kind": "box", "size": [0.1, -0.1, 0.1]}, "box size"),
+        ({"kind": "cylinder", "radius": 0.02}, "needs 'height'"),
+        ({"kind": "sphere", "radius": 0.02, "position": [0.5]}, "position must be"),
+    ],
+)
+def test_bad_object_specs_raise_clear_errors(mesh_files, spec, match):
+    keys = {"GARBAGE": "garbage", "BAD_URDF": "bad_urdf", "OBJ": "obj", "STL": "stl",
+            "URDF": "urdf"}
+    spec = dict(spec)
+    if spec.get("path") in keys:
+        spec["path"] = str(mesh_files[keys[spec["path"]]])
+    with pytest.raises(ObjectSpecError, match=match):
+        World([spec])
+
+
+@pytest.mark.parametrize(
+    "spec",
+    [
+        {"kind": "box", "size": [0.1, 0.1, 0.1], "position": [0.5, 0.0, 0.02]},
+        {"kind": "sphere", "radius": 0.05, "position": [0.5, 0.0, 0.0]},
+        {"kind": "l_block", "position": [0.5, 0.0, 0.0]},
+        {"kind": "urdf", "path": "URDF", "position": [0.5, 0.0, 0.0]},
+    ],
+)
+def test_objects_through_the_table_are_rejected(mesh_files, spec):
+    spec = dict(spec)
+    if spec.get("path") == "URDF":
+        spec["path"] = str(mesh_files["urdf"])
+    with pytest.raises(ObjectPlacementError, match="below the table"):
+        World([spec])
+
+
+def test_objects_in_the_arms_start_pose_are_rejected(kin):
+    tip = kin.link_poses(np.array(READY_Q))[FingerSpec.DISTAL][:3, 3]
+    spec = {"kind": "box", "size": [0.05, 0.05, 1.0], "position": [tip[0], tip[1]]}
+    with pytest.raises(ObjectPlacementError, match="intersects the arm's start pose"):
+        World([spec])

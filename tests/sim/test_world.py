@@ -1,0 +1,206 @@
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from robots.finger import FingerSpec, deflection_angle
+from sim.control import JointPath
+from sim.exceptions import CommandError
+from sim.noise import NoiseModel, worst_case_link_error
+from sim.world import (
+    CONTACT_PENETRATION_TOLERANCE,
+    END_STOP_LINK,
+    READY_Q,
+    World,
+    WorldOptions,
+)
+
+THRESHOLD = math.radians(15.0)
+Q0 = np.array(READY_Q)
+
+
+def _move(world, kin, q_from, offset, **path_kw):
+    """Arm angles that shift the (undeflected) distal link by ``offset`` [m]; run there."""
+    target = kin.link_poses(q_from)[FingerSpec.DISTAL]
+    target[:3, 3] += offset
+    res = kin.ik(FingerSpec.DISTAL, target, q_from)
+    assert res.success
+    return res.q, JointPath(res.q, **path_kw)
+
+
+def _side_box(kin):
+    """Place a box 1 cm in front of the finger, its top edge 46 mm below the joint."""
+    tip = kin.link_poses(Q0)[FingerSpec.DISTAL][:3, 3]  # distal centre: z spans +-0.03
+    return {"kind": "box", "size": [0.06, 0.1, tip[2] - 0.01],
+            "position": [tip[0] + 0.01 + 0.01 + 0.03, tip[1]]}
+
+
+def _press(world, kin, depth):
+    """Move into the box face by ``depth`` [m] beyond first contact, then hold; max deflection."""
+    q1, path = _move(world, kin, Q0, [0.01 + depth, 0.0, 0.0], max_velocity=0.1)
+    peak = 0.0
+    world.step(path)
+    while not world.path_done:
+        obs = world.step()
+        peak = max(peak, deflection_angle(obs.finger_angles))
+    for _ in range(60):
+        obs = world.step()
+    return q1, deflection_angle(obs.finger_angles)
+
+
+def test_pressing_into_a_box_deflects_past_the_threshold_and_the_box_stays(kin):
+    with World([_side_box(kin)]) as world:
+        pose0 = world.object_poses()[0]
+        _, held = _press(world, kin, 0.015)
+        assert held > THRESHOLD
+        assert world.sensing_contacts()
+        assert world.rigid_collision_count == 0
+        assert world.max_sensing_penetration < CONTACT_PENETRATION_TOLERANCE
+        np.testing.assert_array_equal(world.object_poses()[0], pose0)
+
+
+def test_pressing_past_the_joint_limit_is_a_rigid_collision(kin):
+    with World([_side_box(kin)]) as world:
+        _press(world, kin, 0.05)
+        assert world.rigid_collision_count >= 1
+        assert {e.link for e in world.rigid_collisions} == {END_STOP_LINK}
+
+
+def test_finger_springs_back_within_a_degree_in_half_a_second(kin):
+    with World([_side_box(kin)]) as world:
+        _press(world, kin, 0.015)
+        world.step(JointPath(Q0, max_velocity=0.3))
+        while world.sensing_contacts():
+            world.step()
+        released = world.time
+        settled = None
+        while world.time < released + 1.0:
+            world.step()
+            if deflection_angle(world.true_state()[1]) > math.radians(1.0):
+                settled = None
+            elif settled is None:
+                settled = world.time
+        assert settled is not None and settled - released < 0.5
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_free_space_motion_keeps_deflection_under_a_quarter_threshold(seed):
+    rng = np.random.default_rng(seed)
+    with World() as world:
+        lo, hi = world.arm_lower, world.arm_upper
+        waypoints = np.clip(Q0 + rng.uniform(-0.5, 0.5, size=(3, 7)), lo, hi)
+        waypoints[:, 1] = np.minimum(waypoints[:, 1], 0.0)  # keep the finger above the table
+        world.step(JointPath(waypoints))
+        peak = 0.0
+        while not world.path_done:
+            world.step()
+            peak = max(peak, deflection_angle(world.true_state()[1]))
+        assert peak < THRESHOLD / 4
+        assert world.rigid_collision_count == 0
+        q, _ = world.true_state()
+        for _ in range(120):
+            world.step()
+        np.testing.assert_allclose(world.true_state()[0], waypoints[-1], atol=2e-3)
+        del q
+
+
+def test_path_speed_respects_the_velocity_limit():
+    with World() as world:
+        target = Q0 + 0.3
+        world.step(JointPath(target, max_velocity=0.2))
+        prev = world.true_state()[0]
+        fastest = 0.0
+        while not world.path_done:
+            world.step()
+            q = world.true_state()[0]
+            fastest = max(fastest, float(np.max(np.abs(q - prev))) / world.options.time_step)
+            prev = q
+        assert fastest < 0.2 * 1.1
+
+
+def test_driving_a_rigid_link_into_an_object_is_recorded():
+    # A tall box where the wrist passes when joint 1 turns.
+    box = {"kind": "box", "size": [0.1, 0.1, 0.58], "position": [0.3 * math.cos(0.8),
+                                                                 0.3 * math.sin(0.8)]}
+    with World([box]) as world:
+        world.run(JointPath(Q0 + np.array([1.0, 0, 0, 0, 0, 0, 0]), max_velocity=0.3),
+                  max_time=5.0)
+        assert world.rigid_collision_count >= 1
+        links = {e.link for e in world.rigid_collisions}
+        assert FingerSpec.DISTAL not in links
+        assert all(e.other == "box" and e.depth >= 0.0 for e in world.rigid_collisions)
+        world.reset()
+        assert world.rigid_collision_count == 0
+
+
+def _rollout(world, seed, n=300):
+    obs0 = world.reset(seed)
+    out = [np.concatenate([[obs0.t], obs0.q_arm, obs0.finger_angles])]
+    world.step(JointPath(Q0 + 0.2))
+    for _ in range(n):
+        obs = world.step()
+        out.append(np.concatenate([[obs.t], obs.q_arm, obs.finger_angles]))
+    return np.array(out)
+
+
+def test_same_seed_same_observations_bit_for_bit(kin):
+    opts = WorldOptions(noise=dataclasses.replace(NoiseModel.paper(), dropout_probability=0.1))
+    with World([_side_box(kin)], opts) as a, World([_side_box(kin)], opts) as b:
+        ra = _rollout(a, 7)
+        np.testing.assert_array_equal(ra, _rollout(b, 7))
+        np.testing.assert_array_equal(ra, _rollout(a, 7))  # after reset in the same world
+        assert not np.array_equal(ra, _rollout(a, 8))
+
+
+def test_noise_is_bounded_and_observations_are_read_only():
+    noise = NoiseModel.paper()
+    with World(options=WorldOptions(noise=noise), seed=3) as world:
+        for _ in range(200):
+            obs = world.step()
+            q, f = world.true_state()
+            assert np.all(np.abs(obs.q_arm - q) <= noise.arm_joint_bound)
+            assert np.all(np.abs(obs.finger_angles - f) <= noise.finger_angle_bound)
+        with pytest.raises(ValueError):
+            obs.q_arm[0] = 1.0
+
+
+def test_sample_rate_holds_readings_and_dropouts_keep_old_stamps():
+    noise = NoiseModel(sample_rate=30.0, dropout_probability=0.3)
+    with World(options=WorldOptions(noise=noise), seed=1) as world:
+        stamps = {world.step().t for _ in range(480)}  # 2 s
+        assert len(stamps) < 0.8 * 60
+        gaps = np.diff(sorted(stamps))
+        assert np.all(gaps >= 1.0 / 30.0 - world.options.time_step)
+
+
+def test_worst_case_link_error_covers_paper_noise(kin):
+    bound = worst_case_link_error(NoiseModel.paper(), kin)
+    # Arm encoders: under the paper's 0.5 mm; deflection 0.5 deg per axis at 67 mm.
+    arm_only = worst_case_link_error(dataclasses.replace(NoiseModel.paper(),
+                                                         finger_angle_bound=0.0), kin)
+    assert arm_only[FingerSpec.DISTAL] <= 0.5e-3
+    assert bound[FingerSpec.DISTAL] > bound[FingerSpec.PROXIMAL]
+    slow = worst_case_link_error(dataclasses.replace(NoiseModel.paper(), sample_rate=15.0),
+                                 kin, max_link_speed=0.03)
+    assert slow[FingerSpec.DISTAL] == pytest.approx(bound[FingerSpec.DISTAL] + 0.002)
+
+
+@pytest.mark.parametrize(
+    ("waypoints", "kw", "match"),
+    [
+        (np.zeros(6), {}, "waypoints must be"),
+        (Q0 + np.array([0, 0, 0, 5.0, 0, 0, 0]), {}, "joint 4"),
+        (Q0, {"max_velocity": 0.0}, "max_velocity"),
+    ],
+)
+def test_bad_commands_are_rejected(waypoints, kw, match):
+    with World() as world, pytest.raises(CommandError, match=match):
+        world.step(JointPath(waypoints, **kw))
+
+
+def test_noise_presets_by_name():
+    assert NoiseModel.from_name("paper") == NoiseModel.paper()
+    assert NoiseModel.from_name("none") == NoiseModel()
+    with pytest.raises(ValueError, match="known: none, paper"):
+        NoiseModel.from_name("loud")
