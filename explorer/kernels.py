@@ -181,45 +181,37 @@ def box_shrunk_half_extents(R, h, margin, res):  # type: ignore[no-untyped-def]
     return hs
 
 
-@nb.njit(cache=True)
-def _column_interval(R, p, hs, w, cx, cy, oz, res, nz, c0):  # type: ignore[no-untyped-def]
+@nb.njit(cache=True, inline="always")
+def _column_interval(R, p, hs, w, cx, cy, nz, c0, steep):  # type: ignore[no-untyped-def]
     """Voxels k of column (cx, cy) whose centres pass the box predicate.
 
-    Slab clipping in k units. Returns ``(lo, hi, lo_f, hi_f, settle)``; (1, 0)
-    is an empty column. When ``settle`` is True an end falls within 1e-6 voxel of
-    an integer or is set by a nearly level box axis, and the caller must settle
-    it with :func:`_settle` (kept out of this function: calling it from here
-    makes the common path five times slower in numba).
+    Slab clipping in k units, branch-free in the common case. Returns
+    ``(lo, hi, lo_f, hi_f, settle)``; (1, 0) is an empty column. When
+    ``settle`` is True an end lies within 1e-6 voxel of an integer, or a level
+    box axis (``w == 0``) is within 1e-9 m of binding, or some axis is nearly
+    level (``steep`` False), and the caller must settle the ends with
+    :func:`_settle` (kept out of this function: calling it from here makes the
+    common path five times slower in numba).
     """
     klo_f = -np.inf
     khi_f = np.inf
-    lo_exact = False
-    hi_exact = False
     level = False
     for a in range(3):
         A = R[0, a] * (cx - p[0]) + R[1, a] * (cy - p[1])
         if w[a] == 0.0:
             if abs(A) > hs[a] + 1e-9:
                 return 1, 0, 0.0, 0.0, False
-            if abs(A) > hs[a] - 1e-9:
-                level = True
+            level = level or abs(A) > hs[a] - 1e-9
             continue
         u = (hs[a] - A) * w[a] + c0
         v = (-hs[a] - A) * w[a] + c0
-        if u > v:
-            u, v = v, u
-        steep = abs(R[2, a]) >= 1e-3
-        if u > klo_f:
-            klo_f = u
-            lo_exact = steep
-        if v < khi_f:
-            khi_f = v
-            hi_exact = steep
+        klo_f = max(klo_f, min(u, v))
+        khi_f = min(khi_f, max(u, v))
     if khi_f < -1.0 or klo_f > nz:
         return 1, 0, 0.0, 0.0, False
     klo = max(int(math.ceil(klo_f)), 0)
     khi = min(int(math.floor(khi_f)), nz - 1)
-    if level or not lo_exact or not hi_exact or _near_integer(klo_f) or _near_integer(khi_f):
+    if level or not steep or _near_integer(klo_f) or _near_integer(khi_f):
         return klo, khi, klo_f, khi_f, True
     if klo > khi:
         return 1, 0, 0.0, 0.0, False
@@ -249,6 +241,21 @@ def _settle(R, p, hs, cx, cy, oz, res, nz, klo, khi, klo_f, khi_f):  # type: ign
 
 
 @nb.njit(cache=True)
+def _any_column_meets(lo, hi, kb0, kb1):  # type: ignore[no-untyped-def]
+    for li in range(8):
+        for lj in range(8):
+            if lo[li, lj] <= kb1 and hi[li, lj] >= kb0:
+                return True
+    return False
+
+
+@nb.njit(cache=True, inline="always")
+def full_block(all_cols, max_lo, min_hi, kb0, kb1):  # type: ignore[no-untyped-def]
+    """True when every column of a block column covers voxels kb0..kb1."""
+    return all_cols and max_lo <= kb0 and min_hi >= kb1
+
+
+@nb.njit(cache=True)
 def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, R, p, h, margin):  # type: ignore[no-untyped-def]
     """Set Empty every voxel wholly inside the box of half-extents h shrunk by margin.
 
@@ -260,9 +267,12 @@ def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, 
         return 0, 0, 0
     ext = np.empty(3)
     w = np.empty(3)
+    steep = True
     for x in range(3):
         ext[x] = abs(R[x, 0]) * hs[0] + abs(R[x, 1]) * hs[1] + abs(R[x, 2]) * hs[2]
         w[x] = 1.0 / (R[2, x] * res) if abs(R[2, x]) >= 1e-12 else 0.0
+        if 1e-12 <= abs(R[2, x]) < 1e-3:
+            steep = False
     c0 = (p[2] - origin[2]) / res - 0.5
     i0, i1 = _index_range(p[0], ext[0], origin[0], res, nx)
     j0, j1 = _index_range(p[1], ext[1], origin[1], res, ny)
@@ -286,6 +296,9 @@ def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, 
                 continue
             kmin = nz
             kmax = -1
+            max_lo = -1
+            min_hi = nz
+            all_cols = True
             for li in range(8):
                 i = (bi << 3) + li
                 cx = origin[0] + (i + 0.5) * res
@@ -294,11 +307,10 @@ def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, 
                     if i < i0 or i > i1 or j < j0 or j > j1:
                         lo[li, lj] = 1
                         hi[li, lj] = 0
+                        all_cols = False
                         continue
                     cy = origin[1] + (j + 0.5) * res
-                    a, b, af, bf, settle = _column_interval(
-                        R, p, hs, w, cx, cy, origin[2], res, nz, c0
-                    )
+                    a, b, af, bf, settle = _column_interval(R, p, hs, w, cx, cy, nz, c0, steep)
                     if settle:
                         a, b = _settle(R, p, hs, cx, cy, origin[2], res, nz, a, b, af, bf)
                     lo[li, lj] = a
@@ -306,6 +318,10 @@ def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, 
                     if a <= b:
                         kmin = min(kmin, a)
                         kmax = max(kmax, b)
+                        max_lo = max(max_lo, a)
+                        min_hi = min(min_hi, b)
+                    else:
+                        all_cols = False
             if kmin > kmax:
                 continue
             for bk in range(kmin >> 3, (kmax >> 3) + 1):
@@ -314,17 +330,7 @@ def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, 
                     continue
                 kb0 = bk << 3
                 kb1 = kb0 + 7
-                full = True
-                anyv = False
-                for li in range(8):
-                    for lj in range(8):
-                        if lo[li, lj] > kb0 or hi[li, lj] < kb1:
-                            full = False
-                        if lo[li, lj] <= kb1 and hi[li, lj] >= kb0:
-                            anyv = True
-                if not anyv:
-                    continue
-                if full:
+                if full_block(all_cols, max_lo, min_hi, kb0, kb1):
                     if leaf >= 0:
                         for a in range(8):
                             for b in range(8):
@@ -343,9 +349,12 @@ def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, 
                     ):
                         return OVERFLOW, changed, contact
                     continue
-                leaf = ensure_leaf(top, mids, leaves, mid_free, leaf_free, meta, bi, bj, bk)
-                if leaf == OVERFLOW:
-                    return OVERFLOW, changed, contact
+                if leaf < 0:
+                    if not _any_column_meets(lo, hi, kb0, kb1):
+                        continue
+                    leaf = ensure_leaf(top, mids, leaves, mid_free, leaf_free, meta, bi, bj, bk)
+                    if leaf == OVERFLOW:
+                        return OVERFLOW, changed, contact
                 for li in range(8):
                     for lj in range(8):
                         a = max(lo[li, lj], kb0)
