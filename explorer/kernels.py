@@ -160,8 +160,8 @@ def _box_pred(R, p, hs, cx, cy, cz):  # type: ignore[no-untyped-def]
 
 @nb.njit(cache=True)
 def _index_range(center, extent, origin, res, n):  # type: ignore[no-untyped-def]
-    lo = int(math.floor((center - extent - origin) / res - 0.5)) - 1
-    hi = int(math.ceil((center + extent - origin) / res - 0.5)) + 1
+    lo = math.floor((center - extent - origin) / res - 0.5) - 1
+    hi = math.ceil((center + extent - origin) / res - 0.5) + 1
     return max(lo, 0), min(hi, n - 1)
 
 
@@ -209,8 +209,8 @@ def _column_interval(R, p, hs, w, cx, cy, nz, c0, steep):  # type: ignore[no-unt
         khi_f = min(khi_f, max(u, v))
     if khi_f < -1.0 or klo_f > nz:
         return 1, 0, 0.0, 0.0, False
-    klo = max(int(math.ceil(klo_f)), 0)
-    khi = min(int(math.floor(khi_f)), nz - 1)
+    klo = max(math.ceil(klo_f), 0)
+    khi = min(math.floor(khi_f), nz - 1)
     if level or not steep or _near_integer(klo_f) or _near_integer(khi_f):
         return klo, khi, klo_f, khi_f, True
     if klo > khi:
@@ -221,7 +221,7 @@ def _column_interval(R, p, hs, w, cx, cy, nz, c0, steep):  # type: ignore[no-unt
 @nb.njit(cache=True)
 def _settle(R, p, hs, cx, cy, oz, res, nz, klo, khi, klo_f, khi_f):  # type: ignore[no-untyped-def]
     if klo > khi:
-        kc = min(max(int(math.floor(0.5 * (klo_f + khi_f) + 0.5)), 0), nz - 1)
+        kc = min(max(math.floor(0.5 * (klo_f + khi_f) + 0.5), 0), nz - 1)
         if khi_f - klo_f > -2.0 and _box_pred(R, p, hs, cx, cy, oz + (kc + 0.5) * res):
             klo = kc
             khi = kc
@@ -388,9 +388,9 @@ def sdf_value(kind, params, grid, grid_origin, grid_spacing, d0, d1, d2):  # typ
     if kind == SHAPE_SPHERE:
         return np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - params[0]
     # mesh: nearest grid sample, raised by the largest distance to it
-    gi = int(math.floor((d0 - grid_origin[0]) / grid_spacing + 0.5))
-    gj = int(math.floor((d1 - grid_origin[1]) / grid_spacing + 0.5))
-    gk = int(math.floor((d2 - grid_origin[2]) / grid_spacing + 0.5))
+    gi = math.floor((d0 - grid_origin[0]) / grid_spacing + 0.5)
+    gj = math.floor((d1 - grid_origin[1]) / grid_spacing + 0.5)
+    gk = math.floor((d2 - grid_origin[2]) / grid_spacing + 0.5)
     if gi < 0 or gj < 0 or gk < 0:
         return np.inf
     if gi >= grid.shape[0] or gj >= grid.shape[1] or gk >= grid.shape[2]:
@@ -399,9 +399,27 @@ def sdf_value(kind, params, grid, grid_origin, grid_spacing, d0, d1, d2):  # typ
 
 
 @nb.njit(cache=True)
-def sweep_sdf(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, R, p,
-              kind, params, grid, grid_origin, grid_spacing, bbox_center, bbox_half,
-              threshold):  # fmt: skip  # type: ignore[no-untyped-def]
+def sweep_sdf(
+    top,
+    mids,
+    leaves,
+    mid_free,
+    leaf_free,
+    meta,
+    shape,
+    origin,
+    res,
+    R,
+    p,
+    kind,
+    params,
+    grid,
+    grid_origin,
+    grid_spacing,
+    bbox_center,
+    bbox_half,
+    threshold,
+):  # type: ignore[no-untyped-def]
     """Set Empty every voxel whose centre has signed distance <= threshold (< 0).
 
     ``bbox_center``/``bbox_half`` bound the solid in its frame; the threshold is
@@ -414,7 +432,9 @@ def sweep_sdf(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, 
         q[x] = p[x] + R[x, 0] * bbox_center[0] + R[x, 1] * bbox_center[1] + R[x, 2] * bbox_center[2]
     ext = np.empty(3)
     for x in range(3):
-        ext[x] = abs(R[x, 0]) * bbox_half[0] + abs(R[x, 1]) * bbox_half[1] + abs(R[x, 2]) * bbox_half[2]
+        ext[x] = (
+            abs(R[x, 0]) * bbox_half[0] + abs(R[x, 1]) * bbox_half[1] + abs(R[x, 2]) * bbox_half[2]
+        )
     i0, i1 = _index_range(q[0], ext[0], origin[0], res, nx)
     j0, j1 = _index_range(q[1], ext[1], origin[1], res, ny)
     k0, k1 = _index_range(q[2], ext[2], origin[2], res, nz)
@@ -442,17 +462,31 @@ def sweep_sdf(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, 
                             if i < i0 or i > i1 or j < j0 or j > j1 or k < k0 or k > k1:
                                 continue
                             cz = origin[2] + (k + 0.5) * res
-                            d0 = R[0, 0] * (cx - p[0]) + R[1, 0] * (cy - p[1]) + R[2, 0] * (cz - p[2])
-                            d1 = R[0, 1] * (cx - p[0]) + R[1, 1] * (cy - p[1]) + R[2, 1] * (cz - p[2])
-                            d2 = R[0, 2] * (cx - p[0]) + R[1, 2] * (cy - p[1]) + R[2, 2] * (cz - p[2])
+                            d0 = (
+                                R[0, 0] * (cx - p[0])
+                                + R[1, 0] * (cy - p[1])
+                                + R[2, 0] * (cz - p[2])
+                            )
+                            d1 = (
+                                R[0, 1] * (cx - p[0])
+                                + R[1, 1] * (cy - p[1])
+                                + R[2, 1] * (cz - p[2])
+                            )
+                            d2 = (
+                                R[0, 2] * (cx - p[0])
+                                + R[1, 2] * (cy - p[1])
+                                + R[2, 2] * (cz - p[2])
+                            )
                             if abs(d0 - bbox_center[0]) > bbox_half[0]:
                                 continue
                             if abs(d1 - bbox_center[1]) > bbox_half[1]:
                                 continue
                             if abs(d2 - bbox_center[2]) > bbox_half[2]:
                                 continue
-                            if sdf_value(kind, params, grid, grid_origin, grid_spacing,
-                                         d0, d1, d2) <= threshold:  # fmt: skip
+                            if (
+                                sdf_value(kind, params, grid, grid_origin, grid_spacing, d0, d1, d2)
+                                <= threshold
+                            ):
                                 mask[li, lj, lk] = True
                                 anyv = True
                 if not anyv:
@@ -538,9 +572,17 @@ def collapse_all(top, mids, leaves, mid_free, leaf_free, meta):  # type: ignore[
                             leaf = mids[t, a, b, c]
                             if leaf >= 0:
                                 _collapse_leaf_if_uniform(
-                                    top, mids, leaves, mid_free, leaf_free, meta,
-                                    (ti << 3) + a, (tj << 3) + b, (tk << 3) + c, leaf,
-                                )  # fmt: skip
+                                    top,
+                                    mids,
+                                    leaves,
+                                    mid_free,
+                                    leaf_free,
+                                    meta,
+                                    (ti << 3) + a,
+                                    (tj << 3) + b,
+                                    (tk << 3) + c,
+                                    leaf,
+                                )
                                 if top[ti, tj, tk] < 0:
                                     break
                         if top[ti, tj, tk] < 0:

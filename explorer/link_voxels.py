@@ -112,9 +112,7 @@ class LinkVoxelizer:
         dx = centers[:, 0] - p[0]
         dy = centers[:, 1] - p[1]
         dz = centers[:, 2] - p[2]
-        return np.stack(
-            [R[0, a] * dx + R[1, a] * dy + R[2, a] * dz for a in range(3)], axis=1
-        )
+        return np.stack([R[0, a] * dx + R[1, a] * dy + R[2, a] * dz for a in range(3)], axis=1)
 
     def inside(
         self, R: NDArray[np.float64], p: NDArray[np.float64], centers: NDArray[np.float64]

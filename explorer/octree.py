@@ -71,8 +71,7 @@ def count_region_leaves_dense(states: NDArray[np.uint8]) -> int:
 
 def count_region_leaves(vmap: VoxelMap) -> int:
     """Leaves of the minimal region octree over ``vmap`` (quadtree when nz == 1)."""
-    nx, ny, nz = vmap.grid.shape
-    if nz == 1:
+    if vmap.grid.shape[2] == 1:
         return count_region_leaves_dense(vmap.dense()[:, :, 0])
     top, mids, leaves, _, _, meta = vmap._pools()
     n_mid, n_leaf = int(meta[0]), int(meta[1])

@@ -149,7 +149,8 @@ class VoxelMap:
         n_vox = int(np.prod(np.asarray(grid.shape, dtype=np.float64)))
         if n_vox > MAX_VOXELS:
             raise TargetVolumeError(
-                f"target of {grid.shape} voxels ({n_vox:.3g}) exceeds the {MAX_VOXELS:.3g} a map holds"
+                f"target of {grid.shape} voxels ({n_vox:.3g}) exceeds the "
+                f"{MAX_VOXELS:.3g} a map holds"
             )
         top_shape = tuple(int(-(-s // 64)) for s in grid.shape)
         top_bytes = 4 * int(np.prod(top_shape))
@@ -248,15 +249,32 @@ class VoxelMap:
         while True:
             if link.kind == K.SHAPE_BOX:
                 status, e, c = K.sweep_box(
-                    *self._pools(), self._shape, self._origin, self.resolution, R, p,
-                    link.params, link.margin,
-                )  # fmt: skip
+                    *self._pools(),
+                    self._shape,
+                    self._origin,
+                    self.resolution,
+                    R,
+                    p,
+                    link.params,
+                    link.margin,
+                )
             else:
                 status, e, c = K.sweep_sdf(
-                    *self._pools(), self._shape, self._origin, self.resolution, R, p,
-                    link.kind, link.params, link.grid, link.grid_origin, link.grid_spacing,
-                    link.bbox_center, link.bbox_half, link.sdf_threshold,
-                )  # fmt: skip
+                    *self._pools(),
+                    self._shape,
+                    self._origin,
+                    self.resolution,
+                    R,
+                    p,
+                    link.kind,
+                    link.params,
+                    link.grid,
+                    link.grid_origin,
+                    link.grid_spacing,
+                    link.bbox_center,
+                    link.bbox_half,
+                    link.sdf_threshold,
+                )
             emptied += e
             contact += c
             if status != K.OVERFLOW:
@@ -353,6 +371,7 @@ class VoxelMap:
     def copy(self) -> VoxelMap:
         """Deep copy."""
         other = VoxelMap.__new__(VoxelMap)
-        other.__dict__.update({k: (v.copy() if isinstance(v, np.ndarray) else v)
-                               for k, v in self.__dict__.items()})  # fmt: skip
+        other.__dict__.update(
+            {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in self.__dict__.items()}
+        )
         return other

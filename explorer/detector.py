@@ -1,0 +1,141 @@
+"""Contact detection from the compliant joint's deflection (paper section II).
+
+The finger is moved slowly with its joint unactuated, so deflection beyond a
+threshold is attributed to contact. One artifact is corrected: when the finger
+snaps back after a long deflection, the angle is still past the threshold while
+the finger swings through free space. A snap-back is a free spring-damper
+motion, much faster than anything the slowly moving hand imposes, so it is
+recognised by the joint's angular acceleration.
+
+:class:`ContactDetector` fits a quadratic by least squares to the deflection
+magnitude over a short window of samples (robust to sampling jitter and noise)
+to estimate its rate and acceleration, and applies:
+
+- onset when the magnitude reaches ``threshold`` (and no snap-back is under way);
+- release when it falls below ``release`` (hysteresis against noise);
+- snap-back when, in contact, the magnitude falls while its acceleration
+  exceeds ``snapback_acceleration``: contact ends at once, and the detector
+  stays off until the magnitude has fallen below ``release``.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from explorer.exceptions import InvalidInputError
+
+
+def deflection_magnitude(finger_angles: ArrayLike) -> float:
+    """Rotation angle [rad] of the distal link relative to the proximal one.
+
+    For two orthogonal revolute axes in series, ``R = Rx(a) Ry(b)`` and
+    ``cos(angle) = (trace(R) - 1) / 2`` with ``trace = cos a + cos b + cos a cos b``
+    (the same for either order of the axes): the paper's "angle between the
+    distal and proximal trackers".
+    """
+    a = np.asarray(finger_angles, dtype=np.float64).reshape(-1)
+    if a.shape != (2,):
+        raise InvalidInputError(f"finger_angles must hold 2 angles [rad], got shape {a.shape}")
+    ca, cb = np.cos(a[0]), np.cos(a[1])
+    c = 0.5 * (ca + cb + ca * cb - 1.0)
+    return float(np.arccos(min(1.0, max(-1.0, c))))
+
+
+@dataclass(frozen=True)
+class DetectorOptions:
+    """Options of :class:`ContactDetector`.
+
+    Attributes:
+        threshold: deflection magnitude [rad] at which contact begins (paper: 15 deg).
+        release: magnitude [rad] below which contact ends (hysteresis; <= threshold).
+        snapback_acceleration: magnitude of the deflection's acceleration [rad/s^2]
+            above which a falling deflection is read as a snap-back, not contact.
+        window: samples in the least-squares fit of rate and acceleration (>= 3).
+    """
+
+    threshold: float = float(np.deg2rad(15.0))
+    release: float = float(np.deg2rad(12.0))
+    snapback_acceleration: float = 1000.0
+    window: int = 5
+
+    def __post_init__(self) -> None:
+        for name in ("threshold", "release", "snapback_acceleration"):
+            v = getattr(self, name)
+            if not np.isfinite(v) or v <= 0:
+                raise InvalidInputError(f"DetectorOptions.{name} must be > 0, got {v!r}")
+        if self.release > self.threshold:
+            raise InvalidInputError(
+                f"release ({self.release} rad) must not exceed threshold ({self.threshold} rad)"
+            )
+        if self.window < 3:
+            raise InvalidInputError(f"window must be >= 3 samples, got {self.window}")
+
+
+class ContactDetector:
+    """Boolean contact from sampled, noisy finger angles.
+
+    Args:
+        options: thresholds; see :class:`DetectorOptions`.
+    """
+
+    def __init__(self, options: DetectorOptions | None = None) -> None:
+        self.options = options or DetectorOptions()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the history (no contact)."""
+        self._t: deque[float] = deque(maxlen=self.options.window)
+        self._m: deque[float] = deque(maxlen=self.options.window)
+        self.in_contact = False
+        self.snapping_back = False
+        self.magnitude = 0.0
+        self.rate = 0.0
+        self.acceleration = 0.0
+        self.snapbacks = 0
+
+    def update(self, finger_angles: ArrayLike, t: float) -> bool:
+        """Feed one sample (angles [rad] at time ``t`` [s]); returns the contact flag.
+
+        A sample whose time does not increase, or whose angles are not finite (a
+        dropout), is ignored and the previous flag returned.
+        """
+        angles = np.asarray(finger_angles, dtype=np.float64).reshape(-1)
+        if not np.all(np.isfinite(angles)) or not np.isfinite(t):
+            return self.in_contact
+        if self._t and t <= self._t[-1]:
+            return self.in_contact
+        m = deflection_magnitude(angles)
+        self._t.append(float(t))
+        self._m.append(m)
+        self.magnitude = m
+        self._estimate_derivatives()
+        o = self.options
+        if self.in_contact:
+            if m < o.release:
+                self.in_contact = False
+            elif self.rate < 0.0 and abs(self.acceleration) > o.snapback_acceleration:
+                self.in_contact = False
+                self.snapping_back = True
+                self.snapbacks += 1
+        elif self.snapping_back:
+            if m < o.release:
+                self.snapping_back = False
+        elif m >= o.threshold:
+            self.in_contact = True
+        return self.in_contact
+
+    def _estimate_derivatives(self) -> None:
+        n = len(self._t)
+        if n < 3:
+            self.rate = 0.0
+            self.acceleration = 0.0
+            return
+        t = np.asarray(self._t) - self._t[-1]
+        A = np.stack([np.ones(n), t, 0.5 * t * t], axis=1)
+        coef, *_ = np.linalg.lstsq(A, np.asarray(self._m), rcond=None)
+        self.rate = float(coef[1])
+        self.acceleration = float(coef[2])

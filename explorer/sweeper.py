@@ -1,0 +1,301 @@
+"""The Space-Sweeping algorithm (Jentoft & Howe, Algorithm 1, steps 1-7).
+
+Each :meth:`Sweeper.update` takes the world poses of the finger's links and the
+contact flag of one instant and
+
+1. empties every voxel wholly inside a link shrunk by the margin (step 2);
+2. removes those voxels from every active contact set (step 4), finds the sets
+   that emptied entirely (false contacts), and localizes the sets whose extent
+   fell to the span threshold (step 6A: their voxels become Contact);
+3. on contact onset — and, while contact lasts, each time the sensing link has
+   moved ``reopen_distance`` since the last set opened — opens a new set of the
+   non-Empty voxels touching the sensing link's surface (step 3).
+
+Step 7B is the caller's: :meth:`Sweeper.close_bounding` ends a set that no
+remaining motion can narrow, leaving its voxels PossibleContact.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from explorer.contact_sets import ContactSet, SetStatus, freeze, span_within
+from explorer.exceptions import InvalidInputError
+from explorer.kernels_ref import box_indices, candidate_box
+from explorer.link_voxels import LinkVoxelizer
+from explorer.voxel_map import State, VoxelMap
+from robots.poses import as_pose_fast
+from robots.shapes import Shape
+
+
+@dataclass(frozen=True)
+class SweeperOptions:
+    """Options of :class:`Sweeper`.
+
+    Attributes:
+        margin: safety margin [m]: links are shrunk by it before voxels are
+            emptied and grown by it when contact candidates are collected. It
+            must cover the error of the measured link poses (sensor noise) and
+            how far the simulator lets links penetrate objects.
+        span_threshold: a set whose largest voxel-centre distance is at most this
+            [m] is a localized contact (the paper used 40 mm with 1 mm voxels).
+        reopen_distance: while contact persists, open a new set each time some
+            corner of the sensing link's bounds has moved this far [m] since the
+            last set opened; ``None`` opens sets only at contact onset.
+    """
+
+    margin: float = 0.0005
+    span_threshold: float = 0.040
+    reopen_distance: float | None = 0.002
+
+    def __post_init__(self) -> None:
+        for name in ("margin", "span_threshold"):
+            v = getattr(self, name)
+            if not isinstance(v, int | float) or not np.isfinite(v) or v < 0:
+                raise InvalidInputError(
+                    f"SweeperOptions.{name} must be a length >= 0 [m], got {v!r}"
+                )
+        r = self.reopen_distance
+        if r is not None and (not np.isfinite(r) or r <= 0):
+            raise InvalidInputError(
+                f"SweeperOptions.reopen_distance must be > 0 [m] or None, got {r!r}"
+            )
+
+
+@dataclass(frozen=True)
+class UpdateResult:
+    """What one :meth:`Sweeper.update` did.
+
+    Attributes:
+        emptied: voxels that became Empty.
+        opened: id of the set opened, or None.
+        localized: ids of sets localized in this update.
+        falsified: ids of sets that emptied entirely in this update.
+    """
+
+    emptied: int
+    opened: int | None
+    localized: tuple[int, ...]
+    falsified: tuple[int, ...]
+
+
+class Sweeper:
+    """Algorithm 1 over a :class:`VoxelMap`.
+
+    Args:
+        vmap: the map to update (Unexplored where nothing is known yet).
+        links: the finger's link shapes by name, each in its own shape frame.
+        sensing: names of the links whose contact the finger senses (the links
+            beyond the compliant joint).
+        options: margins and thresholds.
+    """
+
+    def __init__(
+        self,
+        vmap: VoxelMap,
+        links: Mapping[str, Shape],
+        sensing: Sequence[str],
+        options: SweeperOptions | None = None,
+    ) -> None:
+        self.options = options or SweeperOptions()
+        if not links:
+            raise InvalidInputError("a finger needs at least one link")
+        unknown = [s for s in sensing if s not in links]
+        if not sensing or unknown:
+            raise InvalidInputError(
+                f"sensing links {list(sensing)} must be a non-empty subset of {sorted(links)}"
+            )
+        self.map = vmap
+        self._links = {
+            name: LinkVoxelizer(shape, vmap.resolution, self.options.margin)
+            for name, shape in links.items()
+        }
+        self._sensing = tuple(sensing)
+        self._sets: list[ContactSet] = []
+        self._in_contact = False
+        self._last_open_corners: NDArray[np.float64] | None = None
+        self.updates = 0
+
+    # -- read access ----------------------------------------------------------------
+    @property
+    def sets(self) -> tuple[ContactSet, ...]:
+        """Every contact set opened so far, in order."""
+        return tuple(self._sets)
+
+    def sets_with(self, status: SetStatus) -> list[ContactSet]:
+        """The sets in ``status``."""
+        return [s for s in self._sets if s.status is status]
+
+    @property
+    def link_names(self) -> tuple[str, ...]:
+        """Names of the finger links the sweeper expects poses for."""
+        return tuple(self._links)
+
+    def stats(self) -> dict[str, int]:
+        """Counts for ``episode.json``: contacts detected, false, localized, bounding."""
+        by = {st: 0 for st in SetStatus}
+        for s in self._sets:
+            by[s.status] += 1
+        return {
+            "contacts_detected": len(self._sets),
+            "false_contacts": by[SetStatus.FALSE],
+            "contact_sets_localized": by[SetStatus.LOCALIZED],
+            "contact_sets_bounding": by[SetStatus.BOUNDING],
+            "contact_sets_open": by[SetStatus.OPEN],
+        }
+
+    # -- the algorithm ------------------------------------------------------------------
+    def update(
+        self, poses: Mapping[str, ArrayLike], in_contact: bool, t: float = 0.0
+    ) -> UpdateResult:
+        """Apply one instant: link world poses (4x4 each) and the contact flag.
+
+        Raises:
+            InvalidInputError: a link's pose is missing.
+            robots.exceptions.InvalidPoseError: a pose is not a rigid transform.
+        """
+        missing = [n for n in self._links if n not in poses]
+        if missing:
+            raise InvalidInputError(f"no pose given for finger links {missing}")
+        checked = {n: as_pose_fast(poses[n], f"pose of link {n!r}") for n in self._links}
+        self.updates += 1
+        emptied = contact_emptied = 0
+        for name, link in self._links.items():
+            r = self.map.sweep(link, checked[name])
+            emptied += r.emptied
+            contact_emptied += r.contact_emptied
+        falsified: list[int] = []
+        if contact_emptied:
+            falsified = self._narrow(t)
+        opened = None
+        if in_contact and self._should_open(checked):
+            opened = self._open(checked, t)
+        self._in_contact = bool(in_contact)
+        localized = self._classify(t)
+        return UpdateResult(emptied, opened, tuple(localized), tuple(falsified))
+
+    def close_bounding(self, set_id: int, t: float = 0.0) -> None:
+        """Step 7B: end open set ``set_id`` as a bounding surface.
+
+        Raises:
+            InvalidInputError: no such set, or it is not open.
+        """
+        if not 0 <= set_id < len(self._sets):
+            raise InvalidInputError(f"no contact set {set_id} (there are {len(self._sets)})")
+        s = self._sets[set_id]
+        if s.status is not SetStatus.OPEN:
+            raise InvalidInputError(f"contact set {set_id} is {s.status.value}, not open")
+        s.status = SetStatus.BOUNDING
+        s.t_closed = t
+
+    # -- steps ------------------------------------------------------------------------
+    def _narrow(self, t: float) -> list[int]:
+        grid = self.map.grid
+        falsified = []
+        for s in self._sets:
+            if s.status is SetStatus.FALSE:
+                continue
+            states = self.map.states_at(grid.unlinear(s.voxels))
+            keep = states != State.EMPTY
+            if keep.all():
+                continue
+            s.voxels = freeze(s.voxels[keep])
+            s._dirty = True
+            if s.size == 0:
+                s.status = SetStatus.FALSE
+                s.t_closed = t
+                falsified.append(s.id)
+        return falsified
+
+    def _corners(self, poses: Mapping[str, NDArray[np.float64]]) -> NDArray[np.float64]:
+        out = []
+        for name in self._sensing:
+            link = self._links[name]
+            T = poses[name]
+            c = np.array(np.meshgrid(*[[-1.0, 1.0]] * 3)).reshape(3, -1).T * link.bbox_half
+            out.append((c + link.bbox_center) @ T[:3, :3].T + T[:3, 3])
+        return np.concatenate(out)
+
+    def _should_open(self, poses: Mapping[str, NDArray[np.float64]]) -> bool:
+        if not self._in_contact:
+            return True
+        r = self.options.reopen_distance
+        if r is None or self._last_open_corners is None:
+            return False
+        moved = np.linalg.norm(self._corners(poses) - self._last_open_corners, axis=1).max()
+        return bool(moved >= r)
+
+    def _open(self, poses: Mapping[str, NDArray[np.float64]], t: float) -> int | None:
+        grid = self.map.grid
+        keys = []
+        for name in self._sensing:
+            link = self._links[name]
+            T = poses[name]
+            lo, hi = candidate_box(grid, link, T, grow=link.margin + grid.resolution)
+            ijk = box_indices(lo, hi)
+            if len(ijk) == 0:
+                continue
+            R = np.ascontiguousarray(T[:3, :3])
+            p = np.ascontiguousarray(T[:3, 3])
+            ijk = ijk[link.touches(R, p, grid.centers(ijk))]
+            if len(ijk):
+                ijk = ijk[self.map.states_at(ijk) != State.EMPTY]
+            keys.append(grid.linear(ijk))
+        self._last_open_corners = self._corners(poses)
+        voxels = np.unique(np.concatenate(keys)) if keys else np.empty(0, np.int64)
+        if len(voxels) == 0:
+            # Every candidate is already known Empty: the contact contradicts the map
+            # (a false reading); record it as a set that is false from the start.
+            s = ContactSet(
+                len(self._sets),
+                t,
+                self._sensing[0],
+                freeze(poses[self._sensing[0]]),
+                freeze(voxels),
+                0,
+                SetStatus.FALSE,
+                t_closed=t,
+            )
+            self._sets.append(s)
+            return s.id
+        ijk = grid.unlinear(voxels)
+        current = self.map.states_at(ijk)
+        self.map.set_states(ijk, np.maximum(current, State.POSSIBLE_CONTACT))
+        name = self._sensing[0]
+        s = ContactSet(len(self._sets), t, name, freeze(poses[name]), freeze(voxels), len(voxels))
+        self._sets.append(s)
+        return s.id
+
+    def _classify(self, t: float) -> list[int]:
+        grid = self.map.grid
+        localized = []
+        thr = self.options.span_threshold
+        for s in self._sets:
+            if not s._dirty or s.status not in (SetStatus.OPEN, SetStatus.LOCALIZED):
+                continue
+            s._dirty = False
+            centers = grid.centers(grid.unlinear(s.voxels))
+            within, span = span_within(centers, thr)
+            if s.status is SetStatus.LOCALIZED:
+                s.span = span
+                s.normal = self._normal(s, centers)
+                continue
+            if within:
+                s.status = SetStatus.LOCALIZED
+                s.span = span
+                s.t_closed = t
+                s.normal = self._normal(s, centers)
+                self.map.set_states(grid.unlinear(s.voxels), State.CONTACT)
+                localized.append(s.id)
+        return localized
+
+    def _normal(self, s: ContactSet, centers: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Object surface normal: the finger's outward normal at the set's centroid, reversed."""
+        T = s.link_pose
+        local = (centers.mean(axis=0) - T[:3, 3]) @ T[:3, :3]
+        n_local = self._links[s.link].shape.normals(local[None, :])[0]
+        return freeze(-(T[:3, :3] @ n_local))
