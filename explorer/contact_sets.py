@@ -81,7 +81,7 @@ def freeze(a: NDArray) -> NDArray:
 
 
 @nb.njit(cache=True)
-def _max_pair_distance(points, stop_above):  # type: ignore[no-untyped-def]
+def _max_pair_distance(points, stop_above):
     """Largest pairwise distance, or the first one found above ``stop_above``."""
     best = 0.0
     stop2 = stop_above * stop_above

@@ -45,13 +45,13 @@ _SQRT3_2 = 0.8660254037844386
 
 
 @nb.njit(cache=True, inline="always")
-def code(state):  # type: ignore[no-untyped-def]
+def code(state):
     """Node entry that stands for a uniform ``state``."""
     return -1 - state
 
 
 @nb.njit(cache=True)
-def _alloc(free, meta, hwm_slot, free_slot, capacity):  # type: ignore[no-untyped-def]
+def _alloc(free, meta, hwm_slot, free_slot, capacity):
     if meta[free_slot] > 0:
         meta[free_slot] -= 1
         return free[meta[free_slot]]
@@ -63,7 +63,7 @@ def _alloc(free, meta, hwm_slot, free_slot, capacity):  # type: ignore[no-untype
 
 
 @nb.njit(cache=True)
-def leaf_lookup(top, mids, bi, bj, bk):  # type: ignore[no-untyped-def]
+def leaf_lookup(top, mids, bi, bj, bk):
     """(leaf index, -1) of leaf block (bi, bj, bk), or (-1, uniform state)."""
     t = top[bi >> 3, bj >> 3, bk >> 3]
     if t < 0:
@@ -75,7 +75,7 @@ def leaf_lookup(top, mids, bi, bj, bk):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True)
-def ensure_leaf(top, mids, leaves, mid_free, leaf_free, meta, bi, bj, bk):  # type: ignore[no-untyped-def]
+def ensure_leaf(top, mids, leaves, mid_free, leaf_free, meta, bi, bj, bk):
     """Leaf index for block (bi, bj, bk), splitting uniform nodes; OVERFLOW if full."""
     ti, tj, tk = bi >> 3, bj >> 3, bk >> 3
     t = top[ti, tj, tk]
@@ -98,7 +98,7 @@ def ensure_leaf(top, mids, leaves, mid_free, leaf_free, meta, bi, bj, bk):  # ty
 
 
 @nb.njit(cache=True)
-def _set_block_uniform(top, mids, leaves, mid_free, leaf_free, meta, bi, bj, bk, state):  # type: ignore[no-untyped-def]
+def _set_block_uniform(top, mids, leaves, mid_free, leaf_free, meta, bi, bj, bk, state):
     """Make block (bi, bj, bk) uniformly ``state``, freeing its leaf; False on overflow."""
     ti, tj, tk = bi >> 3, bj >> 3, bk >> 3
     t = top[ti, tj, tk]
@@ -121,7 +121,7 @@ def _set_block_uniform(top, mids, leaves, mid_free, leaf_free, meta, bi, bj, bk,
 
 
 @nb.njit(cache=True)
-def _collapse_mid(top, mids, mid_free, meta, ti, tj, tk):  # type: ignore[no-untyped-def]
+def _collapse_mid(top, mids, mid_free, meta, ti, tj, tk):
     t = top[ti, tj, tk]
     if t < 0:
         return
@@ -139,7 +139,7 @@ def _collapse_mid(top, mids, mid_free, meta, ti, tj, tk):  # type: ignore[no-unt
 
 
 @nb.njit(cache=True)
-def _collapse_leaf_if_uniform(top, mids, leaves, mid_free, leaf_free, meta, bi, bj, bk, leaf):  # type: ignore[no-untyped-def]
+def _collapse_leaf_if_uniform(top, mids, leaves, mid_free, leaf_free, meta, bi, bj, bk, leaf):
     first = leaves[leaf, 0, 0, 0]
     for a in range(8):
         for b in range(8):
@@ -150,7 +150,7 @@ def _collapse_leaf_if_uniform(top, mids, leaves, mid_free, leaf_free, meta, bi, 
 
 
 @nb.njit(cache=True, inline="always")
-def _box_pred(R, p, hs, cx, cy, cz):  # type: ignore[no-untyped-def]
+def _box_pred(R, p, hs, cx, cy, cz):
     for a in range(3):
         d = R[0, a] * (cx - p[0]) + R[1, a] * (cy - p[1]) + R[2, a] * (cz - p[2])
         if abs(d) > hs[a]:
@@ -159,20 +159,20 @@ def _box_pred(R, p, hs, cx, cy, cz):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True)
-def _index_range(center, extent, origin, res, n):  # type: ignore[no-untyped-def]
+def _index_range(center, extent, origin, res, n):
     lo = math.floor((center - extent - origin) / res - 0.5) - 1
     hi = math.ceil((center + extent - origin) / res - 0.5) + 1
     return max(lo, 0), min(hi, n - 1)
 
 
 @nb.njit(cache=True, inline="always")
-def _near_integer(x):  # type: ignore[no-untyped-def]
+def _near_integer(x):
     f = x - math.floor(x)
     return f < 1e-6 or f > 1.0 - 1e-6
 
 
 @nb.njit(cache=True)
-def box_shrunk_half_extents(R, h, margin, res):  # type: ignore[no-untyped-def]
+def box_shrunk_half_extents(R, h, margin, res):
     """Half-extents the voxel centre must satisfy on each box axis (see module doc)."""
     hs = np.empty(3)
     for a in range(3):
@@ -182,7 +182,7 @@ def box_shrunk_half_extents(R, h, margin, res):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True, inline="always")
-def _column_interval(R, p, hs, w, cx, cy, nz, c0, steep):  # type: ignore[no-untyped-def]
+def _column_interval(R, p, hs, w, cx, cy, nz, c0, steep):
     """Voxels k of column (cx, cy) whose centres pass the box predicate.
 
     Slab clipping in k units, branch-free in the common case. Returns
@@ -219,7 +219,7 @@ def _column_interval(R, p, hs, w, cx, cy, nz, c0, steep):  # type: ignore[no-unt
 
 
 @nb.njit(cache=True)
-def _settle(R, p, hs, cx, cy, oz, res, nz, klo, khi, klo_f, khi_f):  # type: ignore[no-untyped-def]
+def _settle(R, p, hs, cx, cy, oz, res, nz, klo, khi, klo_f, khi_f):
     if klo > khi:
         kc = min(max(math.floor(0.5 * (klo_f + khi_f) + 0.5), 0), nz - 1)
         if khi_f - klo_f > -2.0 and _box_pred(R, p, hs, cx, cy, oz + (kc + 0.5) * res):
@@ -241,7 +241,7 @@ def _settle(R, p, hs, cx, cy, oz, res, nz, klo, khi, klo_f, khi_f):  # type: ign
 
 
 @nb.njit(cache=True)
-def _any_column_meets(lo, hi, kb0, kb1):  # type: ignore[no-untyped-def]
+def _any_column_meets(lo, hi, kb0, kb1):
     for li in range(8):
         for lj in range(8):
             if lo[li, lj] <= kb1 and hi[li, lj] >= kb0:
@@ -250,13 +250,13 @@ def _any_column_meets(lo, hi, kb0, kb1):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True, inline="always")
-def full_block(all_cols, max_lo, min_hi, kb0, kb1):  # type: ignore[no-untyped-def]
+def full_block(all_cols, max_lo, min_hi, kb0, kb1):
     """True when every column of a block column covers voxels kb0..kb1."""
     return all_cols and max_lo <= kb0 and min_hi >= kb1
 
 
 @nb.njit(cache=True)
-def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, R, p, h, margin):  # type: ignore[no-untyped-def]
+def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, R, p, h, margin):
     """Set Empty every voxel wholly inside the box of half-extents h shrunk by margin.
 
     Returns (status, voxels newly Empty, of which were PossibleContact/Contact).
@@ -373,7 +373,7 @@ def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, 
 
 
 @nb.njit(cache=True)
-def sdf_value(kind, params, grid, grid_origin, grid_spacing, d0, d1, d2):  # type: ignore[no-untyped-def]
+def sdf_value(kind, params, grid, grid_origin, grid_spacing, d0, d1, d2):
     """Upper bound of the signed distance [m] at local point d (exact but for the mesh grid)."""
     if kind == SHAPE_CAPSULE:
         half = params[1]
@@ -419,7 +419,7 @@ def sweep_sdf(
     bbox_center,
     bbox_half,
     threshold,
-):  # type: ignore[no-untyped-def]
+):
     """Set Empty every voxel whose centre has signed distance <= threshold (< 0).
 
     ``bbox_center``/``bbox_half`` bound the solid in its frame; the threshold is
@@ -511,7 +511,7 @@ def sweep_sdf(
 
 
 @nb.njit(cache=True)
-def get_states(top, mids, leaves, ijk):  # type: ignore[no-untyped-def]
+def get_states(top, mids, leaves, ijk):
     """States of voxels ijk (n, 3) (all inside the grid)."""
     n = ijk.shape[0]
     out = np.empty(n, dtype=np.uint8)
@@ -526,7 +526,7 @@ def get_states(top, mids, leaves, ijk):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True)
-def set_states(top, mids, leaves, mid_free, leaf_free, meta, ijk, states):  # type: ignore[no-untyped-def]
+def set_states(top, mids, leaves, mid_free, leaf_free, meta, ijk, states):
     """Write states[r] into voxel ijk[r]; returns 0 or OVERFLOW (idempotent)."""
     for r in range(ijk.shape[0]):
         i, j, k = ijk[r, 0], ijk[r, 1], ijk[r, 2]
@@ -542,7 +542,7 @@ def set_states(top, mids, leaves, mid_free, leaf_free, meta, ijk, states):  # ty
 
 
 @nb.njit(cache=True)
-def dense_box(top, mids, leaves, lo, hi):  # type: ignore[no-untyped-def]
+def dense_box(top, mids, leaves, lo, hi):
     """Dense uint8 copy of voxels lo <= ijk < hi."""
     out = np.empty((hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]), dtype=np.uint8)
     for i in range(lo[0], hi[0]):
@@ -557,7 +557,7 @@ def dense_box(top, mids, leaves, lo, hi):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True)
-def collapse_all(top, mids, leaves, mid_free, leaf_free, meta):  # type: ignore[no-untyped-def]
+def collapse_all(top, mids, leaves, mid_free, leaf_free, meta):
     """Merge every uniform leaf (and then mid) into its parent entry."""
     tx, ty, tz = top.shape
     for ti in range(tx):
@@ -592,7 +592,7 @@ def collapse_all(top, mids, leaves, mid_free, leaf_free, meta):  # type: ignore[
 
 
 @nb.njit(cache=True)
-def explored_bounds(top, mids, leaves):  # type: ignore[no-untyped-def]
+def explored_bounds(top, mids, leaves):
     """Voxel index bounds (lo, hi exclusive) of all voxels that are not Unexplored."""
     lo = np.full(3, np.iinfo(np.int64).max, dtype=np.int64)
     hi = np.full(3, -1, dtype=np.int64)
@@ -625,7 +625,7 @@ def explored_bounds(top, mids, leaves):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True, inline="always")
-def _grow(lo, hi, i, j, k):  # type: ignore[no-untyped-def]
+def _grow(lo, hi, i, j, k):
     lo[0] = min(lo[0], i)
     lo[1] = min(lo[1], j)
     lo[2] = min(lo[2], k)

@@ -87,7 +87,7 @@ def save_map(path: str | Path, vmap: VoxelMap, sets: Sequence[ContactSet] = ()) 
     """Write ``map.npz`` atomically (compressed); returns the path."""
     arrays = map_arrays(vmap, sets)
     p = Path(path)
-    atomic_write(p, lambda f: np.savez_compressed(f, **arrays))
+    atomic_write(p, lambda f: np.savez_compressed(f, **arrays))  # type: ignore[arg-type]
     return p
 
 

@@ -13,14 +13,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from explorer import kernels as K
+from explorer import kernels as _kernels
 from explorer.exceptions import InvalidInputError, TargetVolumeError
 from explorer.link_voxels import LinkVoxelizer
 from robots.poses import as_pose_fast
+
+# numba dispatchers are untyped; mypy's view of their __call__ is wrong
+K: Any = _kernels
 
 #: Largest number of voxels a target volume may hold (int64 keys stay exact far above).
 MAX_VOXELS = 1 << 42
@@ -31,10 +35,10 @@ MAX_TOP_BYTES = 256 << 20
 class State(IntEnum):
     """Voxel states of the Space-Sweeping algorithm."""
 
-    UNEXPLORED = K.UNEXPLORED
-    EMPTY = K.EMPTY
-    POSSIBLE_CONTACT = K.POSSIBLE_CONTACT
-    CONTACT = K.CONTACT
+    UNEXPLORED = _kernels.UNEXPLORED
+    EMPTY = _kernels.EMPTY
+    POSSIBLE_CONTACT = _kernels.POSSIBLE_CONTACT
+    CONTACT = _kernels.CONTACT
 
 
 @dataclass(frozen=True)
