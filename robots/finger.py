@@ -176,6 +176,9 @@ def deflection_angle(finger_angles: ArrayLike) -> float:
     ``trace(R) = cos(a) + cos(b) + cos(a) cos(b)``. (The bend of the finger axis
     alone, ``arccos(cos(a) cos(b))``, is never larger.)
     """
-    a, b = (float(v) for v in np.asarray(finger_angles, dtype=np.float64).reshape(2))
+    if type(finger_angles) is np.ndarray and finger_angles.shape == (2,):
+        a, b = finger_angles.tolist()  # fast path: called on every observation
+    else:
+        a, b = (float(v) for v in np.asarray(finger_angles, dtype=np.float64).reshape(2))
     ca, cb = math.cos(a), math.cos(b)
     return math.acos(min(1.0, max(-1.0, (ca + cb + ca * cb - 1.0) / 2.0)))

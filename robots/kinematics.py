@@ -115,6 +115,7 @@ class FingerArmKinematics:
                           pin.FrameType.OP_FRAME)
             )
         self.data = self.model.createData()
+        self._shape_items = tuple(self._shape_frames.items())
         self._link_frames = {
             name: self.model.getFrameId(name)
             for name in (*(f"panda_link{i}" for i in range(9)), *self.spec.shapes)
@@ -148,11 +149,10 @@ class FingerArmKinematics:
 
         """
         q = self._set(q_arm, finger_angles)
-        pin.forwardKinematics(self.model, self.data, q)
-        return {
-            link: pin.updateFramePlacement(self.model, self.data, fid).homogeneous
-            for link, fid in self._shape_frames.items()
-        }
+        model, data = self.model, self.data  # called on every observation: fewer lookups
+        pin.forwardKinematics(model, data, q)
+        return {link: pin.updateFramePlacement(model, data, fid).homogeneous
+                for link, fid in self._shape_items}
 
     def frame_poses(self, q_arm: ArrayLike, finger_angles: ArrayLike | None = None
                     ) -> dict[str, NDArray[np.float64]]:

@@ -62,19 +62,22 @@ class _Segment:
     t_acc: float
     t_total: float
     s_dot_max: float  # peak of ds/dt, s in [0, 1]
+    start_list: tuple[float, ...] = ()  # start and delta as floats, for the per-step path
+    delta_list: tuple[float, ...] = ()
 
 
 def _segment(start: NDArray, end: NDArray, t0: float, v_max: float, a_max: float) -> _Segment:
     delta = end - start
+    lists = (tuple(start.tolist()), tuple(delta.tolist()))
     d = float(np.max(np.abs(delta)))  # the slowest joint decides the timing
     if d == 0.0:
-        return _Segment(start, delta, t0, 0.0, 0.0, 0.0)
+        return _Segment(start, delta, t0, 0.0, 0.0, 0.0, *lists)
     v, a = v_max / d, a_max / d  # limits in s-units
     if v * v / a >= 1.0:  # triangular: never reaches v
         t_acc = math.sqrt(1.0 / a)
-        return _Segment(start, delta, t0, t_acc, 2.0 * t_acc, a * t_acc)
+        return _Segment(start, delta, t0, t_acc, 2.0 * t_acc, a * t_acc, *lists)
     t_acc = v / a
-    return _Segment(start, delta, t0, t_acc, 1.0 / v + t_acc, v)
+    return _Segment(start, delta, t0, t_acc, 1.0 / v + t_acc, v, *lists)
 
 
 class PathFollower:
@@ -84,6 +87,7 @@ class PathFollower:
         self._hold = np.array(q_start, dtype=np.float64)
         self._segments: list[_Segment] = []
         self._end_time = 0.0
+        self._current = 0  # index of the segment found last (time mostly moves forward)
 
     def set_path(self, path: JointPath, t: float, lower: NDArray, upper: NDArray) -> None:
         """Start following ``path`` at time ``t`` [s] from the current reference."""
@@ -104,6 +108,7 @@ class PathFollower:
             start, t0 = end.copy(), t0 + seg.t_total
         self._hold = start
         self._end_time = t0
+        self._current = 0
 
     def done(self, t: float) -> bool:
         """Tell whether the reference has reached the last waypoint at ``t`` [s]."""
@@ -111,11 +116,25 @@ class PathFollower:
 
     def reference(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Return the reference position [rad] and velocity [rad/s] at time ``t`` [s]."""
-        for seg in self._segments:
+        q, qd = self.reference_lists(t)
+        return np.array(q), np.array(qd)
+
+    def reference_lists(self, t: float) -> tuple[list[float], list[float]]:
+        """:meth:`reference` as lists of floats (the same numbers; cheaper every step)."""
+        segments = self._segments
+        start = self._current
+        # Each segment starts exactly where the one before ends (same float sum), so
+        # no segment before the last one found can hold t >= its start: resume there.
+        if start >= len(segments) or t < segments[start].t0:
+            start = 0
+        for k in range(start, len(segments)):
+            seg = segments[k]
             if t < seg.t0 + seg.t_total:
+                self._current = k
                 s, sd = _profile(seg, t - seg.t0)
-                return seg.start + s * seg.delta, sd * seg.delta
-        return self._hold.copy(), np.zeros_like(self._hold)
+                return ([q + s * dq for q, dq in zip(seg.start_list, seg.delta_list, strict=True)],
+                        [sd * dq for dq in seg.delta_list])
+        return self._hold.tolist(), [0.0] * len(self._hold)
 
 
 def _profile(seg: _Segment, tau: float) -> tuple[float, float]:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from robots.kinematics import FingerArmKinematics
 from sim.exceptions import OptionsError
 
@@ -86,3 +88,48 @@ def worst_case_link_error(noise: NoiseModel, kinematics: FingerArmKinematics,
     if noise.sample_rate is not None:
         bounds = {k: v + max_link_speed / noise.sample_rate for k, v in bounds.items()}
     return bounds
+
+
+class UniformStream:
+    """Draws from a generator in blocks, yielding exactly the numbers single draws would.
+
+    ``Generator.random()`` and ``Generator.uniform(-1, 1, n)`` both consume
+    one double ``u`` in [0, 1) per value (``uniform`` returns ``-1 + 2 u``),
+    and a block ``random(n)`` yields the same doubles as ``n`` single calls.
+    So reading a block in order reproduces the unbuffered stream bit for bit,
+    while a call costs a list slice instead of a trip through the generator
+    (the sensors draw nine values every simulation step).
+
+    Args:
+        rng: the generator to draw from (it runs ahead by up to ``block`` values).
+        block: values drawn per refill.
+
+    """
+
+    def __init__(self, rng: np.random.Generator, block: int = 4096) -> None:
+        self._rng = rng
+        self._block = block
+        self._u: list[float] = []
+        self._s: list[float] = []
+        self._pos = 0
+
+    def _refill(self, n: int) -> None:
+        u = np.concatenate([self._u[self._pos:], self._rng.random(max(n, self._block))])
+        self._u = u.tolist()
+        self._s = (2.0 * u - 1.0).tolist()  # -1 + 2 u bit for bit, as uniform(-1, 1) has it
+        self._pos = 0
+
+    def random(self) -> float:
+        """Next value in [0, 1), as ``rng.random()``."""
+        if self._pos >= len(self._u):
+            self._refill(1)
+        self._pos += 1
+        return self._u[self._pos - 1]
+
+    def symmetric(self, n: int) -> list[float]:
+        """Next ``n`` values in [-1, 1), as ``rng.uniform(-1.0, 1.0, n).tolist()``."""
+        if self._pos + n > len(self._u):
+            self._refill(n)
+        pos = self._pos
+        self._pos = pos + n
+        return self._s[pos:pos + n]

@@ -27,7 +27,7 @@ from robots.finger import FingerSpec
 from robots.urdf import ARM_JOINTS, KNUCKLE_LINK, panda_finger_urdf
 from sim.control import JointPath, PathFollower
 from sim.exceptions import OptionsError
-from sim.noise import NoiseModel
+from sim.noise import NoiseModel, UniformStream
 from sim.objects import PlacedObject, check_clear_of, create_object
 
 #: Arm start pose [rad]: the finger points straight down, tip about 0.48 m above the table.
@@ -51,7 +51,7 @@ END_STOP_LINK = "finger_end_stop"
 _END_STOP = -100
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Observation:
     """Sensor readings only (noise applied).
 
@@ -178,9 +178,12 @@ class World:
         self._finger_hi = [lim[1] for lim in self.spec.joint_limits]
         self._kp = [self.options.position_gain] * 7
         noise = self.options.noise
-        self._bound = np.repeat([noise.arm_joint_bound, noise.finger_angle_bound], (7, 2))
-        self._noisy = bool(np.any(self._bound > 0.0))
+        self._bound = [noise.arm_joint_bound] * 7 + [noise.finger_angle_bound] * 2
+        self._noisy = any(b > 0.0 for b in self._bound)
         self._kd = [self.options.velocity_gain] * 7
+        self._dt = opts.time_step
+        self._rate = noise.sample_rate
+        self._dropout = noise.dropout_probability
         self.arm_lower = np.array([info[j][8] for j in self._arm])
         self.arm_upper = np.array([info[j][9] for j in self._arm])
         self._sensing = {i for i, n in self.link_names.items()
@@ -217,6 +220,7 @@ class World:
                                      forces=[0.0, 0.0], physicsClientId=cid)
         if seed is not None or not hasattr(self, "_rng"):
             self._rng = np.random.default_rng(seed)
+            self._uniform = UniformStream(self._rng)
         self._steps = 0
         q0 = np.asarray(self.options.q_start, dtype=np.float64)
         self._follower = PathFollower(q0)
@@ -250,32 +254,37 @@ class World:
 
         Returns the latest sensor reading (held between samples and on dropouts).
         """
-        cid, opts = self._cid, self.options
+        cid, dt, robot = self._cid, self._dt, self.robot
         if command is not None:
             self._follower.set_path(command, self.time, self.arm_lower, self.arm_upper)
-        q_ref, qd_ref = self._follower.reference(self.time + opts.time_step)
+        q_ref, qd_ref = self._follower.reference_lists(self._steps * dt + dt)
         pb.setJointMotorControlArray(
-            self.robot, self._arm, pb.POSITION_CONTROL, targetPositions=q_ref.tolist(),
-            targetVelocities=qd_ref.tolist(), forces=self._efforts,
+            robot, self._arm, pb.POSITION_CONTROL, targetPositions=q_ref,
+            targetVelocities=qd_ref, forces=self._efforts,
             positionGains=self._kp, velocityGains=self._kd, physicsClientId=cid)
-        k, c = self.spec.stiffness, self.spec.damping
-        tau = []
-        for i in (7, 8):  # scalar maths: two joints, every step
-            theta, theta_dot = float(self._q[i]), float(self._qd[i])
-            t = -k * theta - c * theta_dot
-            # End stops: pybullet's URDF limits are soft, so add a stiff spring past them.
-            over = theta - min(max(theta, self._finger_lo[i - 7]), self._finger_hi[i - 7])
-            if over != 0.0:
-                t -= END_STOP_STIFFNESS * over + END_STOP_DAMPING * theta_dot
-            tau.append(t)
-        pb.setJointMotorControlArray(self.robot, self._finger, pb.TORQUE_CONTROL,
-                                     forces=tau, physicsClientId=cid)
+        pb.setJointMotorControlArray(robot, self._finger, pb.TORQUE_CONTROL,
+                                     forces=self._finger_torques(), physicsClientId=cid)
         pb.stepSimulation(physicsClientId=cid)
         self._steps += 1
         self._read_state()
         self._monitor()
         self._obs = self._sample()
         return self._obs
+
+    def _finger_torques(self) -> list[float]:
+        """Spring-damper torques [N m] of the two compliant axes, end stops included."""
+        # Unrolled scalar maths on Python floats: two joints, every step.
+        k, c = self.spec.stiffness, self.spec.damping
+        (ax, ay), (vx, vy) = self._fq, self._fqd
+        (lo_x, lo_y), (hi_x, hi_y) = self._finger_lo, self._finger_hi
+        tx = -k * ax - c * vx
+        ty = -k * ay - c * vy
+        # End stops: pybullet's URDF limits are soft, so add a stiff spring past them.
+        if not lo_x <= ax <= hi_x:
+            tx -= END_STOP_STIFFNESS * (ax - min(max(ax, lo_x), hi_x)) + END_STOP_DAMPING * vx
+        if not lo_y <= ay <= hi_y:
+            ty -= END_STOP_STIFFNESS * (ay - min(max(ay, lo_y), hi_y)) + END_STOP_DAMPING * vy
+        return [tx, ty]
 
     def run(self, command: JointPath, max_time: float = math.inf) -> Observation:
         """Step until ``command``'s path is done (or ``max_time`` [s] more has passed)."""
@@ -288,37 +297,46 @@ class World:
     # ------------------------------------------------------------------ sensors
     def _read_state(self) -> None:
         states = pb.getJointStates(self.robot, self._all, physicsClientId=self._cid)
-        self._q = np.array([s[0] for s in states])
-        self._qd = np.array([s[1] for s in states])
+        # Python floats: the per-step maths below is cheaper on them than on numpy arrays.
+        self._q = [s[0] for s in states]
+        fx, fy = states[7], states[8]
+        self._fq = (fx[0], fy[0])  # finger angles [rad] and rates [rad/s], as floats
+        self._fqd = (fx[1], fy[1])
 
     def _sample(self, force: bool = False) -> Observation:
-        noise = self.options.noise
         if not force:
-            if noise.sample_rate is not None:
-                if self.time + 1e-12 < self._next_sample:
+            if self._rate is not None:
+                if self._steps * self._dt + 1e-12 < self._next_sample:
                     return self._obs
-                self._next_sample += 1.0 / noise.sample_rate
-            if noise.dropout_probability > 0.0 and self._rng.random() < noise.dropout_probability:
+                self._next_sample += 1.0 / self._rate
+            if self._dropout > 0.0 and self._uniform.random() < self._dropout:
                 return self._obs
-        reading = self._q.copy()
-        if self._noisy:
-            reading += self._bound * self._rng.uniform(-1.0, 1.0, 9)
-        q_arm, fa = reading[:7], reading[7:]
-        q_arm.setflags(write=False)
-        fa.setflags(write=False)
-        return Observation(self.time, q_arm, fa)
+        if self._noisy:  # q + bound * u: the same float operations as in numpy
+            reading = np.array([q + b * u for q, b, u in
+                                zip(self._q, self._bound, self._uniform.symmetric(9), strict=True)])
+        else:
+            reading = np.array(self._q)
+        reading.setflags(write=False)  # and so are its views
+        return Observation(self._steps * self._dt, reading[:7], reading[7:])
 
     # ------------------------------------------------------------------ ground truth
     def true_state(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Ground truth ``(q_arm (7,), finger_angles (2,))`` [rad] (metrics and tests only)."""
-        return self._q[:7].copy(), self._q[7:].copy()
+        return np.array(self._q[:7]), np.array(self._q[7:])
 
     def _monitor(self) -> None:
-        active: set[tuple[int, int]] = set()
+        # Every step, from pybullet's contact manifolds (already computed by the step,
+        # so the query is cheap): a contact lasting a single step is not missed.
         self.in_sensing_contact = False
-        at_stop = any(not lo <= float(th) <= hi for th, lo, hi in
-                      zip(self._q[7:], self._finger_lo, self._finger_hi, strict=True))
-        for p in pb.getContactPoints(bodyA=self.robot, physicsClientId=self._cid):
+        points = pb.getContactPoints(bodyA=self.robot, physicsClientId=self._cid)
+        if not points:
+            if self._active:
+                self._active = set()
+            return
+        active: set[tuple[int, int]] = set()
+        (ax, ay), lo, hi = self._fq, self._finger_lo, self._finger_hi
+        at_stop = not (lo[0] <= ax <= hi[0] and lo[1] <= ay <= hi[1])
+        for p in points:
             other, link, depth = p[2], p[3], -p[8]
             if other not in self._names:
                 continue
