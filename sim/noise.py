@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -60,14 +60,15 @@ class NoiseModel:
         resolution becomes an arm encoder bound of 1e-4 rad, which moves the
         finger links by at most 0.45 mm anywhere in the workspace
         (:func:`worst_case_link_error`). The trackers' 15 Hz rate is not
-        imposed; set ``sample_rate=15.0`` with :func:`dataclasses.replace`.
+        imposed here; the preset ``"paper15"`` adds it.
         """
         return cls(arm_joint_bound=1e-4, finger_angle_bound=math.radians(0.5))
 
     @classmethod
     def from_name(cls, name: str) -> NoiseModel:
-        """Preset by name: ``"none"`` or ``"paper"``."""
-        presets = {"none": cls.none, "paper": cls.paper}
+        """Preset by name: ``"none"``, ``"paper"`` or ``"paper15"`` (paper, sampled at 15 Hz)."""
+        presets = {"none": cls.none, "paper": cls.paper,
+                   "paper15": lambda: replace(cls.paper(), sample_rate=15.0)}
         if name not in presets:
             raise OptionsError(f"unknown noise preset {name!r}; known: {', '.join(presets)}")
         return presets[name]()
