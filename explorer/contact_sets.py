@@ -22,6 +22,8 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
+from explorer.voxel_map import Grid
+
 
 class SetStatus(StrEnum):
     """Where a contact set stands in Algorithm 1."""
@@ -61,6 +63,18 @@ class ContactSet:
     normal: NDArray[np.float64] | None = None
     t_closed: float | None = None
     _dirty: bool = field(default=True, repr=False)
+    lo: NDArray[np.int64] = field(default_factory=lambda: np.zeros(3, np.int64), repr=False)
+    hi: NDArray[np.int64] = field(default_factory=lambda: np.zeros(3, np.int64), repr=False)
+
+    def set_voxels(self, keys: NDArray[np.int64], grid: Grid) -> None:
+        """Replace the voxels (sorted linear keys) and their index bounds (lo, hi exclusive)."""
+        self.voxels = freeze(keys)
+        self._dirty = True
+        if len(keys):
+            ijk = grid.unlinear(keys)
+            self.lo, self.hi = ijk.min(axis=0), ijk.max(axis=0) + 1
+        else:
+            self.lo, self.hi = np.zeros(3, np.int64), np.zeros(3, np.int64)
 
     @property
     def size(self) -> int:

@@ -14,8 +14,9 @@ to estimate its rate and acceleration, and applies:
 - onset when the magnitude reaches ``threshold`` (and no snap-back is under way);
 - release when it falls below ``release`` (hysteresis against noise);
 - snap-back when, in contact, the magnitude falls while its acceleration
-  exceeds ``snapback_acceleration``: contact ends at once, and the detector
-  stays off until the magnitude has fallen below ``release``.
+  exceeds ``snapback_acceleration`` (or it falls faster than ``snapback_rate``):
+  contact ends at once, and the detector stays off until the magnitude has
+  fallen below ``release``.
 """
 
 from __future__ import annotations
@@ -54,16 +55,22 @@ class DetectorOptions:
         release: magnitude [rad] below which contact ends (hysteresis; <= threshold).
         snapback_acceleration: magnitude of the deflection's acceleration [rad/s^2]
             above which a falling deflection is read as a snap-back, not contact.
+            The default sits between the ~1700 rad/s^2 of a recorded snap-back and
+            the ~400 rad/s^2 that 0.5 deg noise gives in steady contact at 240 Hz
+            (``tests/data/snapback_trace.csv``).
+        snapback_rate: a deflection falling faster than this [rad/s] is a snap-back
+            too (the hand moves far slower; a free finger falls at ~20 rad/s).
         window: samples in the least-squares fit of rate and acceleration (>= 3).
     """
 
     threshold: float = float(np.deg2rad(15.0))
     release: float = float(np.deg2rad(12.0))
-    snapback_acceleration: float = 1000.0
+    snapback_acceleration: float = 600.0
+    snapback_rate: float = 6.0
     window: int = 5
 
     def __post_init__(self) -> None:
-        for name in ("threshold", "release", "snapback_acceleration"):
+        for name in ("threshold", "release", "snapback_acceleration", "snapback_rate"):
             v = getattr(self, name)
             if not np.isfinite(v) or v <= 0:
                 raise InvalidInputError(f"DetectorOptions.{name} must be > 0, got {v!r}")
@@ -117,7 +124,9 @@ class ContactDetector:
         if self.in_contact:
             if m < o.release:
                 self.in_contact = False
-            elif self.rate < 0.0 and abs(self.acceleration) > o.snapback_acceleration:
+            elif self.rate < 0.0 and (
+                abs(self.acceleration) > o.snapback_acceleration or -self.rate > o.snapback_rate
+            ):
                 self.in_contact = False
                 self.snapping_back = True
                 self.snapbacks += 1

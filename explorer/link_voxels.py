@@ -28,6 +28,10 @@ from explorer.exceptions import InvalidInputError
 from robots.shapes import Box, Capsule, Cylinder, Mesh, Shape, Sphere
 
 _SQRT3_2 = 0.8660254037844386
+#: Extra reach [m] of :meth:`LinkVoxelizer.touches`, so that a voxel meeting the
+#: surface at a single point (a contact exactly on a voxel corner) is never lost
+#: to rounding. Only ever adds candidates.
+TOUCH_SLACK = 1e-9
 _NO_GRID = np.zeros((1, 1, 1))
 
 
@@ -135,9 +139,9 @@ class LinkVoxelizer:
         res, m = self.resolution, self.margin
         if self.kind == K.SHAPE_BOX:
             r = 0.5 * res * ((np.abs(R[0]) + np.abs(R[1])) + np.abs(R[2]))
-            near = np.all(np.abs(d) <= self.params + m + r, axis=1)
+            near = np.all(np.abs(d) <= self.params + m + r + TOUCH_SLACK, axis=1)
         else:
-            near = self.shape.signed_distance(d) <= m + res * _SQRT3_2
+            near = self.shape.signed_distance(d) <= m + res * _SQRT3_2 + TOUCH_SLACK
         return near & ~self.inside(R, p, centers)
 
     def _sdf_upper(self, d: NDArray[np.float64]) -> NDArray[np.float64]:

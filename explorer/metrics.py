@@ -103,6 +103,11 @@ def strict_soundness_violations(vmap: VoxelMap, solids: Sequence[Solid]) -> int:
         if not len(ijk):
             continue
         c = vmap.grid.centers(ijk)
+        # a voxel whose centre is farther than its half diagonal cannot hold the solid
+        near = s.signed_distance(c) < 0.8660254037844387 * vmap.resolution
+        c = c[near]
+        if not len(c):
+            continue
         probes = (c[:, None, :] + offsets[None] * vmap.resolution).reshape(-1, 3)
         inside = (s.signed_distance(probes) < 0.0).reshape(len(c), -1).any(axis=1)
         bad += int(np.count_nonzero(inside))

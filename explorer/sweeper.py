@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from explorer.contact_sets import ContactSet, SetStatus, freeze, span_within
 from explorer.exceptions import InvalidInputError
-from explorer.kernels_ref import box_indices, candidate_box
+from explorer.kernels_ref import candidate_box
 from explorer.link_voxels import LinkVoxelizer
 from explorer.voxel_map import State, VoxelMap
 from robots.poses import as_pose_fast
@@ -164,13 +164,16 @@ class Sweeper:
         checked = {n: as_pose_fast(poses[n], f"pose of link {n!r}") for n in self._links}
         self.updates += 1
         emptied = contact_emptied = 0
+        swept = []
         for name, link in self._links.items():
             r = self.map.sweep(link, checked[name])
             emptied += r.emptied
             contact_emptied += r.contact_emptied
+            if r.contact_emptied:
+                swept.append(candidate_box(self.map.grid, link, checked[name]))
         falsified: list[int] = []
         if contact_emptied:
-            falsified = self._narrow(t)
+            falsified = self._narrow(swept, t)
         opened = None
         if in_contact and self._should_open(checked):
             opened = self._open(checked, t)
@@ -193,18 +196,19 @@ class Sweeper:
         s.t_closed = t
 
     # -- steps ------------------------------------------------------------------------
-    def _narrow(self, t: float) -> list[int]:
+    def _narrow(self, swept: list[tuple[NDArray, NDArray]], t: float) -> list[int]:
         grid = self.map.grid
         falsified = []
         for s in self._sets:
             if s.status is SetStatus.FALSE:
                 continue
+            if not any(np.all(s.lo < hi) and np.all(lo < s.hi) for lo, hi in swept):
+                continue
             states = self.map.states_at(grid.unlinear(s.voxels))
             keep = states != State.EMPTY
             if keep.all():
                 continue
-            s.voxels = freeze(s.voxels[keep])
-            s._dirty = True
+            s.set_voxels(s.voxels[keep], grid)
             if s.size == 0:
                 s.status = SetStatus.FALSE
                 s.t_closed = t
@@ -236,15 +240,15 @@ class Sweeper:
             link = self._links[name]
             T = poses[name]
             lo, hi = candidate_box(grid, link, T, grow=link.margin + grid.resolution)
-            ijk = box_indices(lo, hi)
+            if np.any(hi <= lo):
+                continue
+            # only voxels not yet Empty can join the set: test just those
+            ijk = np.argwhere(self.map.dense(lo, hi) != State.EMPTY).astype(np.int64) + lo
             if len(ijk) == 0:
                 continue
             R = np.ascontiguousarray(T[:3, :3])
             p = np.ascontiguousarray(T[:3, 3])
-            ijk = ijk[link.touches(R, p, grid.centers(ijk))]
-            if len(ijk):
-                ijk = ijk[self.map.states_at(ijk) != State.EMPTY]
-            keys.append(grid.linear(ijk))
+            keys.append(grid.linear(ijk[link.touches(R, p, grid.centers(ijk))]))
         self._last_open_corners = self._corners(poses)
         voxels = np.unique(np.concatenate(keys)) if keys else np.empty(0, np.int64)
         if len(voxels) == 0:
@@ -267,6 +271,7 @@ class Sweeper:
         self.map.set_states(ijk, np.maximum(current, State.POSSIBLE_CONTACT))
         name = self._sensing[0]
         s = ContactSet(len(self._sets), t, name, freeze(poses[name]), freeze(voxels), len(voxels))
+        s.set_voxels(voxels, grid)
         self._sets.append(s)
         return s.id
 

@@ -1,0 +1,64 @@
+"""Shared helpers for explorer tests: shapes, seeded poses, exact non-penetration."""
+
+from __future__ import annotations
+
+import fcl
+import numpy as np
+
+from robots.poses import make_pose, random_rotation
+from robots.shapes import Box, Capsule, Cylinder, Mesh, Shape, Sphere, l_block, u_channel
+
+LINK_SHAPES: dict[str, Shape] = {
+    "box": Box((0.02, 0.02, 0.06)),
+    "thin_box": Box((0.013, 0.021, 0.047)),
+    "capsule": Capsule(0.008, 0.04),
+    "cylinder": Cylinder(0.01, 0.05),
+    "sphere": Sphere(0.012),
+    "mesh": l_block(0.03, 0.03, 0.012, 0.02),
+}
+
+
+def random_pose(rng: np.random.Generator, lo: float, hi: float) -> np.ndarray:
+    return make_pose(random_rotation(rng), rng.uniform(lo, hi, 3))
+
+
+def fcl_geometry(shape: Shape) -> fcl.CollisionGeometry:
+    if isinstance(shape, Box):
+        return fcl.Box(*shape.size)
+    if isinstance(shape, Cylinder):
+        return fcl.Cylinder(shape.radius, shape.height)
+    if isinstance(shape, Capsule):
+        return fcl.Capsule(shape.radius, shape.length)
+    if isinstance(shape, Sphere):
+        return fcl.Sphere(shape.radius)
+    assert isinstance(shape, Mesh)
+    m = fcl.BVHModel()
+    m.beginModel(len(shape.vertices), len(shape.faces))
+    m.addSubModel(np.asarray(shape.vertices), np.asarray(shape.faces))
+    m.endModel()
+    return m
+
+
+def separation(a: Shape, Ta: np.ndarray, b: Shape, Tb: np.ndarray) -> float:
+    """Distance between two solids (<= 0 when they touch or overlap).
+
+    fcl treats meshes as surfaces, so a solid wholly inside a mesh solid would
+    look separated: the centre of ``a`` is also checked against ``b``.
+    """
+    oa = fcl.CollisionObject(fcl_geometry(a), fcl.Transform(Ta[:3, :3], Ta[:3, 3]))
+    ob = fcl.CollisionObject(fcl_geometry(b), fcl.Transform(Tb[:3, :3], Tb[:3, 3]))
+    d = fcl.distance(oa, ob, fcl.DistanceRequest(), fcl.DistanceResult())
+    centre_in_b = b.signed_distance((Ta[:3, 3] - Tb[:3, 3]) @ Tb[:3, :3])[0] < 0
+    centre_b_in_a = a.signed_distance((Tb[:3, 3] - Ta[:3, 3]) @ Ta[:3, :3])[0] < 0
+    if centre_in_b or centre_b_in_a:
+        return -1.0
+    return float(d)
+
+
+OBJECTS: dict[str, Shape] = {
+    "box": Box((0.06, 0.04, 0.05)),
+    "cylinder": Cylinder(0.025, 0.06),
+    "sphere": Sphere(0.03),
+    "l_block": l_block(0.06, 0.06, 0.025, 0.05),
+    "u_channel": u_channel(0.07, 0.05, 0.015, 0.05),
+}
