@@ -105,6 +105,8 @@ def read_map_arrays(path: str | Path) -> dict[str, NDArray]:
     p = Path(path)
     if not p.is_file():
         raise _fail(p, "no such file")
+    if not zipfile.is_zipfile(p):
+        raise _fail(p, "not a readable npz file (not a zip archive)")
     try:
         with np.load(p, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}

@@ -75,10 +75,10 @@ def test_fig3c_a_flat_face_under_the_pad_stays_a_bounding_surface():
                  SweeperOptions(margin=0.0, reopen_distance=None))  # fmt: skip
     start = np.array([-60 * R_, 0.0, 0.0])
     for k in range(25, 0, -1):  # approach from above: no contact yet
-        sw.update({"distal": pad_pose(start + [0, k * R_, 0], 0.0)}, False, -0.01 * k)
+        sw.update({"distal": pad_pose(start + np.array([0, k * R_, 0]), 0.0)}, False, -0.01 * k)
     slide = [*range(0, -26, -1), *range(-25, 26)]  # slide the pad along the top face
     for i, x in enumerate(np.asarray(slide) * R_):
-        sw.update({"distal": pad_pose(start + [x, 0, 0], 0.0)}, True, 0.01 * i)
+        sw.update({"distal": pad_pose(start + np.array([x, 0, 0]), 0.0)}, True, 0.01 * i)
     (s,) = sw.sets
     assert s.status is SetStatus.OPEN
     ijk = vmap.grid.unlinear(s.voxels)
@@ -162,9 +162,12 @@ def _two_link_finger():
 
 @pytest.mark.parametrize("name", sorted(OBJECTS))
 def test_random_non_penetrating_paths_never_empty_the_object(name):
-    """Seeded random finger walks around each object that never penetrate it (exact check
-    with fcl): no voxel holding any part of the object ever becomes Empty, and every set
-    opened within the margin of the object keeps the voxel of the touched point."""
+    """Seeded random finger walks that never penetrate the object never empty it.
+
+    Non-penetration is checked exactly with fcl. No voxel holding any part of the
+    object becomes Empty, and every set opened within the margin of the object
+    keeps the voxel of the touched point.
+    """
     rng = np.random.default_rng(sum(map(ord, name)))
     obj_shape = OBJECTS[name]
     obj = Solid(obj_shape, make_pose(random_rotation(rng), [0.0, 0.0, 0.0]), name)
@@ -238,7 +241,8 @@ def test_random_non_penetrating_paths_never_empty_the_object(name):
         assert s.status is not SetStatus.FALSE
         key = g.linear(g.index_of(point))
         # the touched point lies on a voxel face at worst: one of the voxels around it
-        near = g.linear(g.index_of(point + np.array(np.meshgrid(*[[-1e-7, 1e-7]] * 3)).reshape(3, -1).T))
+        jitter = np.array(np.meshgrid(*[[-1e-7, 1e-7]] * 3)).reshape(3, -1).T
+        near = g.linear(g.index_of(point + jitter))
         assert np.isin(np.union1d(key, near), s.voxels).any()
 
 
