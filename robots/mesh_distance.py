@@ -14,12 +14,12 @@ from numpy.typing import NDArray
 
 
 @nb.njit(cache=True, inline="always")
-def _dot(ax, ay, az, bx, by, bz):  # type: ignore[no-untyped-def]
+def _dot(ax, ay, az, bx, by, bz):
     return ax * bx + ay * by + az * bz
 
 
 @nb.njit(cache=True)
-def _closest_sq_dist(p, tri):  # type: ignore[no-untyped-def]
+def _closest_sq_dist(p, tri):
     """Squared distance from p to the triangle tri (3, 3) (Ericson 5.1.5), scalar code."""
     ax, ay, az = tri[0, 0], tri[0, 1], tri[0, 2]
     abx, aby, abz = tri[1, 0] - ax, tri[1, 1] - ay, tri[1, 2] - az
@@ -60,7 +60,7 @@ def _closest_sq_dist(p, tri):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True)
-def _solid_angle(p, tri):  # type: ignore[no-untyped-def]
+def _solid_angle(p, tri):
     """Signed solid angle of triangle tri seen from p (van Oosterom & Strackee)."""
     x0, x1, x2 = tri[0, 0] - p[0], tri[0, 1] - p[1], tri[0, 2] - p[2]
     y0, y1, y2 = tri[1, 0] - p[0], tri[1, 1] - p[1], tri[1, 2] - p[2]
@@ -79,7 +79,7 @@ def _solid_angle(p, tri):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True)
-def mesh_signed_distance_nb(points, triangles):  # type: ignore[no-untyped-def]
+def mesh_signed_distance_nb(points, triangles):
     """Signed distance of each point to the mesh given as triangles (f, 3, 3)."""
     n = points.shape[0]
     out = np.empty(n)
@@ -98,7 +98,7 @@ def mesh_signed_distance_nb(points, triangles):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True)
-def mesh_closest_face_nb(points, triangles):  # type: ignore[no-untyped-def]
+def mesh_closest_face_nb(points, triangles):
     """Index of the triangle nearest each point."""
     n = points.shape[0]
     out = np.empty(n, dtype=np.int64)

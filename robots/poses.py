@@ -91,7 +91,7 @@ def invert(T: NDArray) -> NDArray[np.float64]:
 
 
 @nb.njit(cache=True)
-def _pose_status(T):  # type: ignore[no-untyped-def]
+def _pose_status(T):
     for i in range(4):
         for j in range(4):
             if not np.isfinite(T[i, j]):
