@@ -1,0 +1,215 @@
+"""Closed-loop exploration episodes (DESIGN.md, "One control tick").
+
+Each tick: simulator observation -> Pinocchio link poses -> contact detector ->
+sweeper -> strategy -> arm command. Ground truth (the object's placement and
+pybullet's contacts) is read only after the loop, for the metrics.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from explorer.detector import ContactDetector, DetectorOptions
+from explorer.exceptions import InvalidInputError
+from explorer.metrics import Solid, map_metrics
+from explorer.strategies import make_strategy
+from explorer.strategies.base import DONE, StrategyContext, Tick
+from explorer.sweeper import Sweeper, SweeperOptions
+from explorer.voxel_map import VoxelMap
+from robots.kinematics import FingerArmKinematics
+from sim.noise import NoiseModel, worst_case_link_error
+from sim.world import World, WorldOptions
+
+#: How far [m] pybullet lets a finger link sink into an object in contact, at most,
+#: within the finger's joint limits (measured: 0.06 mm; see sim's tests).
+PENETRATION_BOUND = 0.0002
+
+
+@dataclass(frozen=True)
+class EpisodeConfig:
+    """Everything that defines an episode (written to ``episode.json``).
+
+    Attributes:
+        object: the object spec in DESIGN.md's form (``kind``, dimensions,
+            ``position``, ``yaw``, ``scale``, ``path``).
+        strategy: registered strategy name or ``module:Class``.
+        strategy_options: keyword options for the strategy.
+        budget: simulated time [s] of the episode.
+        resolution: voxel edge [m].
+        seed: seed of everything random (noise, strategy).
+        noise: sensor noise preset name (``none``, ``paper``, ``paper15``).
+        target_margin: the target volume is the object's bounding box grown by this [m]
+            (the stand-in for the vision system), cut at the table top.
+        target: explicit target volume ``[[x0, y0, z0], [x1, y1, z1]]`` [m], or None.
+        margin: sweeper safety margin [m]; None derives it from the noise bound
+            and the simulator's penetration bound.
+        span_threshold: contact-set extent classified as localized [m].
+        contact_threshold_deg: deflection that means contact [deg].
+    """
+
+    object: Mapping[str, Any] = field(
+        default_factory=lambda: {"kind": "box", "size": [0.06, 0.04, 0.08]}
+    )
+    strategy: str = "scripted"
+    strategy_options: Mapping[str, Any] = field(default_factory=dict)
+    budget: float = 60.0
+    resolution: float = 0.001
+    seed: int = 0
+    noise: str = "none"
+    target_margin: float = 0.04
+    target: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    margin: float | None = None
+    span_threshold: float = 0.040
+    contact_threshold_deg: float = 15.0
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.budget) and self.budget > 0):
+            raise InvalidInputError(
+                f"budget must be a positive number of seconds, got {self.budget!r}"
+            )
+        if not (np.isfinite(self.resolution) and self.resolution > 0):
+            raise InvalidInputError(
+                f"resolution must be a positive length [m], got {self.resolution!r}"
+            )
+        if self.resolution < 0.0002:
+            raise InvalidInputError(f"resolution {self.resolution} m is finer than 0.2 mm")
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON-ready form."""
+        d = asdict(self)
+        d["object"] = dict(self.object)
+        d["strategy_options"] = dict(self.strategy_options)
+        return d
+
+
+@dataclass
+class EpisodeResult:
+    """What an episode produced."""
+
+    config: EpisodeConfig
+    map: VoxelMap
+    sweeper: Sweeper
+    metrics: dict[str, Any]
+    object_placement: dict[str, Any]
+    margin: float
+    strategy: dict[str, Any]
+    target: tuple[list[float], list[float]]
+    trace: dict[str, NDArray[np.float64]] | None = None
+
+    def episode_json(self) -> dict[str, Any]:
+        """The contents of ``episode.json``."""
+        cfg = self.config.to_json()
+        cfg["object"] = self.object_placement
+        return {
+            "schema": "episode/1",
+            "config": cfg,
+            "object": self.object_placement,
+            "strategy": self.strategy,
+            "target_volume": {"lo": self.target[0], "hi": self.target[1]},
+            "sweeper_margin_m": self.margin,
+            "metrics": self.metrics,
+        }
+
+
+def sweeper_margin(noise: NoiseModel, kin: FingerArmKinematics, links: list[str]) -> float:
+    """Margin [m] that covers the worst-case link error of ``noise`` plus penetration."""
+    bounds = worst_case_link_error(noise, kin)
+    return float(max(bounds.get(n, 0.0) for n in links) + PENETRATION_BOUND)
+
+
+def _target_box(world: World, cfg: EpisodeConfig) -> tuple[NDArray, NDArray]:
+    if cfg.target is not None:
+        lo, hi = (np.asarray(v, dtype=np.float64) for v in cfg.target)
+        return lo, hi
+    import pybullet as pb
+
+    lo_b, hi_b = pb.getAABB(world.objects[0].body, physicsClientId=world._cid)
+    lo = np.asarray(lo_b) - cfg.target_margin
+    hi = np.asarray(hi_b) + cfg.target_margin
+    lo[2] = max(lo[2], 0.0)
+    return lo, hi
+
+
+def run_episode(
+    cfg: EpisodeConfig,
+    progress: Callable[[float], None] | None = None,
+    record: bool = False,
+) -> EpisodeResult:
+    """Run one closed-loop episode; ``progress`` gets the simulated time [s] now and then."""
+    noise = NoiseModel.from_name(cfg.noise)
+    options = WorldOptions(noise=noise)
+    wall0 = time.perf_counter()
+    with World([dict(cfg.object)], options, seed=cfg.seed) as world:
+        kin = FingerArmKinematics(world.spec)
+        links = dict(world.spec.shapes)
+        sensing = list(world.spec.SENSING_LINKS)
+        margin = cfg.margin if cfg.margin is not None else sweeper_margin(noise, kin, list(links))
+        lo, hi = _target_box(world, cfg)
+        vmap = VoxelMap.from_bounds(lo, hi, cfg.resolution)
+        sweeper = Sweeper(vmap, links, sensing,
+                          SweeperOptions(margin=margin, span_threshold=cfg.span_threshold))  # fmt: skip
+        threshold = np.deg2rad(cfg.contact_threshold_deg)
+        detector = ContactDetector(
+            DetectorOptions(threshold=threshold, release=min(np.deg2rad(12.0), threshold))
+        )
+        rng = np.random.default_rng(cfg.seed)
+        ctx = StrategyContext(
+            kinematics=kin, finger=world.spec, target_lo=lo, target_hi=hi,
+            q_lower=world.arm_lower.copy(), q_upper=world.arm_upper.copy(),
+            time_step=options.time_step, max_joint_velocity=0.3, rng=rng,
+        )  # fmt: skip
+        strategy = make_strategy(cfg.strategy, **dict(cfg.strategy_options))
+        obs = world.reset(cfg.seed)
+        strategy.reset(ctx, obs)
+        command = None
+        n_steps = int(round(cfg.budget / options.time_step))
+        rows: list[tuple[float, ...]] = []
+        every = max(1, n_steps // 200)
+        for step in range(n_steps):
+            obs = world.step(command)
+            poses = kin.link_poses(obs.q_arm, obs.finger_angles)
+            contact = detector.update(obs.finger_angles, obs.t)
+            update = sweeper.update(poses, contact, obs.t)
+            decision = strategy.next_command(Tick(obs, contact, update, world.path_done), sweeper)
+            if decision is DONE:
+                break
+            command = decision  # type: ignore[assignment]
+            if record:
+                rows.append((obs.t, *obs.q_arm, *obs.finger_angles, float(contact)))
+            if progress is not None and step % every == 0:
+                progress(world.time)
+        sim_time = world.time
+        placed = world.objects[0]
+        rigid = world.rigid_collision_count
+    wall = time.perf_counter() - wall0
+    metrics: dict[str, Any] = {}
+    if placed.shape is not None:
+        metrics.update(map_metrics(vmap, Solid(placed.shape, placed.pose, placed.name)))
+    else:
+        metrics.update({k: None for k in ("soundness_violations", "contact_error_max_mm",
+                                          "contact_error_mean_mm", "coverage", "free_coverage")})  # fmt: skip
+        metrics.update({"map_nodes": vmap.node_count(), "map_bytes": vmap.nbytes})
+    metrics.update(sweeper.stats())
+    metrics.update({
+        "rigid_collisions": rigid,
+        "sim_time_s": sim_time,
+        "wall_time_s": wall,
+        "real_time_factor": sim_time / wall if wall > 0 else None,
+        "planning_time_p50_s": None,
+    })  # fmt: skip
+    trace = None
+    if record and rows:
+        a = np.asarray(rows)
+        trace = {"t": a[:, 0], "q_arm": a[:, 1:8], "finger_angles": a[:, 8:10],
+                 "in_contact": a[:, 10]}  # fmt: skip
+    return EpisodeResult(
+        config=cfg, map=vmap, sweeper=sweeper, metrics=metrics,
+        object_placement=dict(placed.placement), margin=margin,
+        strategy=strategy.describe(), target=(lo.tolist(), hi.tolist()), trace=trace,
+    )  # fmt: skip

@@ -1,0 +1,99 @@
+"""The strategy plug-in interface: what moves the arm next.
+
+A strategy sees what the robot knows — the observation (sensor readings), the
+contact flag from the detector, the sweeper (map and contact sets) and a
+:class:`StrategyContext` (kinematics, the target volume standing in for the
+vision system, joint limits, a seeded generator) — and never ground truth.
+
+Each control tick the episode calls :meth:`Strategy.next_command`; the answer is
+a :class:`sim.control.JointPath` that replaces the path being followed, ``None``
+to keep following it, or :data:`DONE` to end the episode early.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, ClassVar, Final
+
+import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from explorer.sweeper import Sweeper, UpdateResult
+    from robots.finger import FingerSpec
+    from robots.kinematics import FingerArmKinematics
+    from sim.control import JointPath
+    from sim.world import Observation
+
+
+class _Done:
+    def __repr__(self) -> str:
+        return "DONE"
+
+
+#: Returned by :meth:`Strategy.next_command` to end the episode.
+DONE: Final = _Done()
+
+
+@dataclass(frozen=True, eq=False)
+class StrategyContext:
+    """What a strategy may know besides the sensors.
+
+    Attributes:
+        kinematics: Pinocchio model of arm and finger (FK, Jacobians, IK).
+        finger: the finger's description (link shapes, limits, stiffness).
+        target_lo, target_hi: corners [m] of the target volume (world), which
+            stands in for the vision system of the paper: the object is inside.
+        q_lower, q_upper: arm joint limits [rad].
+        time_step: control period [s].
+        max_joint_velocity: speed limit for commanded paths [rad/s].
+        rng: the episode's seeded generator (the only source of randomness).
+        table_z: height [m] of the table top.
+    """
+
+    kinematics: FingerArmKinematics
+    finger: FingerSpec
+    target_lo: NDArray[np.float64]
+    target_hi: NDArray[np.float64]
+    q_lower: NDArray[np.float64]
+    q_upper: NDArray[np.float64]
+    time_step: float
+    max_joint_velocity: float
+    rng: np.random.Generator
+    table_z: float = 0.0
+
+
+@dataclass(frozen=True)
+class Tick:
+    """One control tick as the strategy sees it.
+
+    Attributes:
+        obs: the sensor readings.
+        in_contact: the detector's flag.
+        update: what the sweeper did with this tick.
+        path_done: the arm has reached the end of the commanded path.
+    """
+
+    obs: Observation
+    in_contact: bool
+    update: UpdateResult
+    path_done: bool
+
+
+class Strategy(ABC):
+    """Base class of strategies; one concrete class per file, registered by ``name``."""
+
+    name: ClassVar[str]
+
+    @abstractmethod
+    def reset(self, ctx: StrategyContext, obs: Observation) -> None:
+        """Start an episode from the first observation."""
+
+    @abstractmethod
+    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | None | _Done:
+        """The command for this tick: a new path, ``None`` (carry on) or :data:`DONE`."""
+
+    def describe(self) -> dict[str, object]:
+        """JSON-ready description for ``episode.json``."""
+        return {"name": self.name}

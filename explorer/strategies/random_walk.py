@@ -1,0 +1,70 @@
+"""``random``: random finger motions through the target volume (the baseline)."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+
+from explorer.strategies.base import Strategy, StrategyContext, Tick
+from explorer.sweeper import Sweeper
+from robots.finger import FingerSpec
+from robots.poses import make_pose, random_rotation
+from sim.control import JointPath
+from sim.world import Observation
+
+
+class RandomStrategy(Strategy):
+    """Move the distal link to random poses in the target volume, one after another.
+
+    Each goal is a uniformly random point of the target volume with a random
+    orientation whose finger axis points downwards within ``tilt`` [rad] of
+    vertical; it is reached by a straight joint-space path at the context's
+    speed limit. Goals the IK cannot reach are redrawn.
+
+    Args:
+        tilt: largest angle [rad] of the finger axis from straight down.
+        max_velocity: joint speed limit [rad/s] (default: the context's).
+    """
+
+    name: ClassVar[str] = "random"
+
+    def __init__(self, tilt: float = 1.0, max_velocity: float | None = None) -> None:
+        self.tilt = float(tilt)
+        self.max_velocity = max_velocity
+        self._ctx: StrategyContext | None = None
+
+    def reset(self, ctx: StrategyContext, obs: Observation) -> None:  # noqa: D102
+        self._ctx = ctx
+        self._q = np.asarray(obs.q_arm, dtype=np.float64).copy()
+        self._pending = True
+
+    def _goal(self) -> np.ndarray | None:
+        ctx = self._ctx
+        assert ctx is not None
+        for _ in range(20):
+            p = ctx.rng.uniform(ctx.target_lo, ctx.target_hi)
+            while True:
+                R = random_rotation(ctx.rng)
+                if R[2, 2] <= -np.cos(self.tilt):  # link z axis (finger axis) points down
+                    break
+            ik = ctx.kinematics.ik(FingerSpec.DISTAL, make_pose(R, p), self._q)
+            if ik.success:
+                return ik.q
+        return None
+
+    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | None:  # noqa: D102
+        if not (self._pending or tick.path_done):
+            return None
+        self._pending = False
+        self._q = np.asarray(tick.obs.q_arm, dtype=np.float64).copy()
+        q = self._goal()
+        if q is None:
+            self._pending = True
+            return None
+        ctx = self._ctx
+        assert ctx is not None
+        return JointPath(q[None, :], max_velocity=self.max_velocity or ctx.max_joint_velocity)
+
+    def describe(self) -> dict[str, object]:  # noqa: D102
+        return {"name": self.name, "tilt": self.tilt}
