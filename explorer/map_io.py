@@ -84,7 +84,11 @@ def atomic_write(path: Path, write: object) -> None:
 
 
 def save_map(path: str | Path, vmap: VoxelMap, sets: Sequence[ContactSet] = ()) -> Path:
-    """Write ``map.npz`` atomically (compressed); returns the path."""
+    """Write ``map.npz`` atomically (compressed); returns the path.
+
+    The bytes depend only on the map: numpy stamps every member with the fixed
+    zip epoch (1980-01-01), not the current time.
+    """
     arrays = map_arrays(vmap, sets)
     p = Path(path)
     atomic_write(p, lambda f: np.savez_compressed(f, **arrays))  # type: ignore[arg-type]

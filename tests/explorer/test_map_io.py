@@ -44,9 +44,14 @@ def test_roundtrip_follows_the_contract(tmp_path):
     assert not list(tmp_path.glob(".*tmp"))
 
 
-def test_saving_twice_gives_identical_bytes(tmp_path):
+def test_saving_twice_gives_identical_bytes(tmp_path, monkeypatch):
     vmap, sw = _explored_map()
     a = save_map(tmp_path / "a.npz", vmap, sw.sets).read_bytes()
+    import time
+
+    later = time.time() + 3600.0  # an hour later: zip time stamps must not leak in
+    monkeypatch.setattr(time, "time", lambda: later)
+    monkeypatch.setattr(time, "localtime", lambda *_: time.gmtime(later))
     b = save_map(tmp_path / "b.npz", vmap, sw.sets).read_bytes()
     assert a == b
 
