@@ -182,3 +182,31 @@ def bench_memory(
         "sweep_s": t_ours,
         "octomap_s": t_octo,
     }
+
+
+def bench_episode(
+    seed: int = 0, budget: float = 30.0, progress: Callable[[str], None] | None = None
+) -> dict[str, Any]:
+    """Real-time factor of a default ``scripted`` episode (the whole closed loop)."""
+    from explorer.episode import EpisodeConfig, run_episode
+
+    say = progress or (lambda _msg: None)
+    cfg = EpisodeConfig(strategy="scripted", budget=budget, seed=seed)
+    say("warming up (kernel compilation, URDF generation)")
+    run_episode(EpisodeConfig(strategy="scripted", budget=1.0, seed=seed))
+    say(f"running a {budget:.0f} s scripted episode on the default box")
+    result = run_episode(cfg)
+    m = result.metrics
+    return {
+        "benchmark": "episode",
+        "real_time_factor": m["real_time_factor"],
+        "real_time_factor_with_setup": m["sim_time_s"] / m["wall_time_s"],
+        "sim_time_s": m["sim_time_s"],
+        "loop_wall_time_s": m["loop_wall_time_s"],
+        "wall_time_s": m["wall_time_s"],
+        "strategy": "scripted",
+        "object": result.object_placement,
+        "contacts_detected": m["contacts_detected"],
+        "seed": seed,
+        "python": platform.python_version(),
+    }

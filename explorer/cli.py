@@ -9,34 +9,71 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from explorer.exceptions import ExplorerError, InvalidInputError
+
+BENCHMARKS = ("sweep", "memory", "sim", "episode")
 
 
 def _progress(msg: str) -> None:
     print(f"explorer: {msg}", file=sys.stderr, flush=True)
 
 
-def _bench(args: argparse.Namespace) -> dict[str, Any]:
+def _bench(args: argparse.Namespace) -> int:
+    result: dict[str, Any]
     if args.what == "sweep":
         from explorer.bench import bench_sweep
 
-        return bench_sweep(seed=args.seed, progress=_progress)
-    if args.what == "memory":
+        result = bench_sweep(seed=args.seed, progress=_progress)
+    elif args.what == "memory":
         from explorer.bench import bench_memory
 
-        return bench_memory(progress=_progress)
-    if args.what == "sim":
+        result = bench_memory(progress=_progress)
+    elif args.what == "sim":
         from sim.bench import run_sim_benchmark
 
         _progress("stepping the arm and finger against a box")
-        return run_sim_benchmark(seed=args.seed)
-    raise InvalidInputError(f"unknown benchmark {args.what!r}")
+        result = run_sim_benchmark(seed=args.seed)
+    else:
+        from explorer.bench import bench_episode
+
+        result = bench_episode(seed=args.seed, progress=_progress)
+    print(json.dumps(result))
+    return 0
 
 
-BENCHMARKS = ("sweep", "memory", "sim")
+def _config(args: argparse.Namespace) -> Any:
+    from explorer.episode import EpisodeConfig
+    from explorer.run import parse_object
+    from explorer.strategies import make_strategy
+
+    obj = parse_object(args.object, args.position, args.yaw, args.scale)
+    options: dict[str, Any] = {}
+    if args.cost is not None:
+        options["cost"] = args.cost
+    make_strategy(args.strategy, **options)  # fail early on a bad name or options
+    return EpisodeConfig(
+        object=obj,
+        strategy=args.strategy,
+        strategy_options=options,
+        budget=args.budget,
+        resolution=args.resolution,
+        seed=args.seed,
+        noise=args.noise,
+    )
+
+
+def _run(args: argparse.Namespace) -> int:
+    from explorer.run import run_and_write, summary
+
+    cfg = _config(args)
+    out = Path(args.out) if args.out else None
+    result, files = run_and_write(cfg, out, quiet=args.quiet)
+    print(summary(result, files))
+    return 0
 
 
 class _Parser(argparse.ArgumentParser):
@@ -48,8 +85,49 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for tests and docs)."""
-    p = _Parser(prog="explorer", description=__doc__.splitlines()[0] if __doc__ else None)
+    from explorer.run import NOISE_PRESETS
+
+    p = _Parser(prog="explorer", description="Space-Sweeping exploration by touch.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    r = sub.add_parser("run", help="run one exploration episode and write its files")
+    r.add_argument(
+        "--object",
+        default="box",
+        help="box[:sx,sy,sz] | cylinder[:r,h] | sphere[:r] | l_block | u_channel | "
+        "PATH.obj | PATH.stl | PATH.urdf (default: box, 60 x 40 x 80 mm)",
+    )
+    r.add_argument(
+        "--position",
+        type=float,
+        nargs="+",
+        metavar="X",
+        help="X Y [Z] of the object frame [m] (default 0.5 0; without Z the object "
+        "rests on the table)",
+    )
+    r.add_argument("--yaw", type=float, default=0.0, help="rotation about z [rad]")
+    r.add_argument("--scale", type=float, default=1.0, help="mesh/primitive scale factor")
+    r.add_argument(
+        "--strategy",
+        default="scripted",
+        help="scripted | random | module:Class (default: scripted)",
+    )
+    r.add_argument("--cost", default=None, help="cost function(s) for planning strategies")
+    r.add_argument("--budget", type=float, default=60.0, help="simulated seconds (default 60)")
+    r.add_argument("--resolution", type=float, default=0.001, help="voxel edge [m] (default 1 mm)")
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument(
+        "--noise",
+        choices=NOISE_PRESETS,
+        default="none",
+        help="sensor noise preset (paper: 0.5 deg, 0.5 mm)",
+    )
+    r.add_argument(
+        "--out", default=None, help="output folder (default runs/<object>-<strategy>-seed<N>)"
+    )
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.set_defaults(func=_run)
+
     b = sub.add_parser("bench", help="run a benchmark and print one JSON line")
     b.add_argument("what", choices=BENCHMARKS)
     b.add_argument("--seed", type=int, default=0)
@@ -57,26 +135,51 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _import_pybullet_quietly() -> None:
+    """Import pybullet with its build-time banner sent to stderr, not stdout.
+
+    stdout carries results (one JSON line for benchmarks), so nothing else may
+    appear there.
+    """
+    import os
+
+    if "pybullet" in sys.modules:
+        return
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        os.dup2(2, 1)
+        import pybullet  # noqa: F401
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``explorer`` console script."""
-    args = build_parser().parse_args(argv)
-    func: Callable[[argparse.Namespace], dict[str, Any]] = args.func
+    _import_pybullet_quietly()
+    from sim.exceptions import ObjectPlacementError, ObjectSpecError
+
     try:
-        result = func(args)
-    except (InvalidInputError, FileNotFoundError) as exc:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:  # bad flags (2) or --help (0)
+        return int(exc.code or 0)
+    try:
+        return int(args.func(args))
+    except (InvalidInputError, ObjectSpecError, ObjectPlacementError) as exc:
         print(f"explorer: error: {exc}", file=sys.stderr)
         return 2
     except ExplorerError as exc:
         print(f"explorer: failed: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("explorer: interrupted", file=sys.stderr)
+        print(
+            "explorer: interrupted; no files were written for the unfinished run", file=sys.stderr
+        )
         return 130
     except Exception as exc:  # an internal failure: say what, exit 1
         print(f"explorer: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1
-    print(json.dumps(result))
-    return 0
 
 
 if __name__ == "__main__":

@@ -152,25 +152,33 @@ def run_episode(
         margin = cfg.margin if cfg.margin is not None else sweeper_margin(noise, kin, list(links))
         lo, hi = _target_box(world, cfg)
         vmap = VoxelMap.from_bounds(lo, hi, cfg.resolution)
-        sweeper = Sweeper(vmap, links, sensing,
-                          SweeperOptions(margin=margin, span_threshold=cfg.span_threshold))  # fmt: skip
+        sweeper = Sweeper(
+            vmap, links, sensing, SweeperOptions(margin=margin, span_threshold=cfg.span_threshold)
+        )
         threshold = np.deg2rad(cfg.contact_threshold_deg)
         detector = ContactDetector(
             DetectorOptions(threshold=threshold, release=min(np.deg2rad(12.0), threshold))
         )
         rng = np.random.default_rng(cfg.seed)
         ctx = StrategyContext(
-            kinematics=kin, finger=world.spec, target_lo=lo, target_hi=hi,
-            q_lower=world.arm_lower.copy(), q_upper=world.arm_upper.copy(),
-            time_step=options.time_step, max_joint_velocity=0.3, rng=rng,
-        )  # fmt: skip
+            kinematics=kin,
+            finger=world.spec,
+            target_lo=lo,
+            target_hi=hi,
+            q_lower=world.arm_lower.copy(),
+            q_upper=world.arm_upper.copy(),
+            time_step=options.time_step,
+            max_joint_velocity=0.3,
+            rng=rng,
+        )
         strategy = make_strategy(cfg.strategy, **dict(cfg.strategy_options))
         obs = world.reset(cfg.seed)
         strategy.reset(ctx, obs)
         command = None
-        n_steps = int(round(cfg.budget / options.time_step))
+        n_steps = round(cfg.budget / options.time_step)
         rows: list[tuple[float, ...]] = []
         every = max(1, n_steps // 200)
+        loop0 = time.perf_counter()
         for step in range(n_steps):
             obs = world.step(command)
             poses = kin.link_poses(obs.q_arm, obs.finger_angles)
@@ -184,6 +192,7 @@ def run_episode(
                 rows.append((obs.t, *obs.q_arm, *obs.finger_angles, float(contact)))
             if progress is not None and step % every == 0:
                 progress(world.time)
+        loop_wall = time.perf_counter() - loop0
         sim_time = world.time
         placed = world.objects[0]
         rigid = world.rigid_collision_count
@@ -192,24 +201,44 @@ def run_episode(
     if placed.shape is not None:
         metrics.update(map_metrics(vmap, Solid(placed.shape, placed.pose, placed.name)))
     else:
-        metrics.update({k: None for k in ("soundness_violations", "contact_error_max_mm",
-                                          "contact_error_mean_mm", "coverage", "free_coverage")})  # fmt: skip
+        unknown = (
+            "soundness_violations",
+            "contact_error_max_mm",
+            "contact_error_mean_mm",
+            "coverage",
+            "free_coverage",
+        )
+        metrics.update(dict.fromkeys(unknown))  # no ground-truth solid for a URDF
         metrics.update({"map_nodes": vmap.node_count(), "map_bytes": vmap.nbytes})
     metrics.update(sweeper.stats())
-    metrics.update({
-        "rigid_collisions": rigid,
-        "sim_time_s": sim_time,
-        "wall_time_s": wall,
-        "real_time_factor": sim_time / wall if wall > 0 else None,
-        "planning_time_p50_s": None,
-    })  # fmt: skip
+    metrics.update(
+        {
+            "rigid_collisions": rigid,
+            "sim_time_s": sim_time,
+            "wall_time_s": wall,
+            "loop_wall_time_s": loop_wall,
+            # simulated seconds per wall second of the closed loop (set-up and metrics excluded)
+            "real_time_factor": sim_time / loop_wall if loop_wall > 0 else None,
+            "planning_time_p50_s": None,
+        }
+    )
     trace = None
     if record and rows:
         a = np.asarray(rows)
-        trace = {"t": a[:, 0], "q_arm": a[:, 1:8], "finger_angles": a[:, 8:10],
-                 "in_contact": a[:, 10]}  # fmt: skip
+        trace = {
+            "t": a[:, 0],
+            "q_arm": a[:, 1:8],
+            "finger_angles": a[:, 8:10],
+            "in_contact": a[:, 10],
+        }
     return EpisodeResult(
-        config=cfg, map=vmap, sweeper=sweeper, metrics=metrics,
-        object_placement=dict(placed.placement), margin=margin,
-        strategy=strategy.describe(), target=(lo.tolist(), hi.tolist()), trace=trace,
-    )  # fmt: skip
+        config=cfg,
+        map=vmap,
+        sweeper=sweeper,
+        metrics=metrics,
+        object_placement=dict(placed.placement),
+        margin=margin,
+        strategy=strategy.describe(),
+        target=(lo.tolist(), hi.tolist()),
+        trace=trace,
+    )

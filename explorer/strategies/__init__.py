@@ -66,5 +66,12 @@ def make_strategy(name: str, **options: Any) -> Strategy:
         raise InvalidInputError(f"bad options for strategy {name!r}: {exc}") from exc
 
 
-__all__ = ["DONE", "ENTRY_POINT_GROUP", "Strategy", "StrategyContext", "Tick", "available",
-           "make_strategy"]  # fmt: skip
+__all__ = [
+    "DONE",
+    "ENTRY_POINT_GROUP",
+    "Strategy",
+    "StrategyContext",
+    "Tick",
+    "available",
+    "make_strategy",
+]

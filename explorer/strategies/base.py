@@ -91,7 +91,7 @@ class Strategy(ABC):
         """Start an episode from the first observation."""
 
     @abstractmethod
-    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | None | _Done:
+    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | _Done | None:
         """The command for this tick: a new path, ``None`` (carry on) or :data:`DONE`."""
 
     def describe(self) -> dict[str, object]:

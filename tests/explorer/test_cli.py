@@ -11,9 +11,7 @@ from explorer import cli
 
 def test_unknown_command_and_benchmark_exit_2_with_one_line(capsys):
     for argv in (["frobnicate"], ["bench", "nothing"], ["bench"], []):
-        with pytest.raises(SystemExit) as exc:
-            cli.main(argv)
-        assert exc.value.code == 2
+        assert cli.main(argv) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("explorer: error:")
 
