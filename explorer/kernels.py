@@ -75,17 +75,25 @@ def leaf_lookup(top, mids, bi, bj, bk):
 
 
 @nb.njit(cache=True)
+def _ensure_mid(top, mids, mid_free, meta, ti, tj, tk):
+    """Mid node index of top cell (ti, tj, tk), splitting a uniform cell; OVERFLOW if full."""
+    t = top[ti, tj, tk]
+    if t >= 0:
+        return t
+    m = _alloc(mid_free, meta, 0, 2, mids.shape[0])
+    if m == OVERFLOW:
+        return OVERFLOW
+    mids[m, :, :, :] = t
+    top[ti, tj, tk] = m
+    return m
+
+
+@nb.njit(cache=True)
 def ensure_leaf(top, mids, leaves, mid_free, leaf_free, meta, bi, bj, bk):
     """Leaf index for block (bi, bj, bk), splitting uniform nodes; OVERFLOW if full."""
-    ti, tj, tk = bi >> 3, bj >> 3, bk >> 3
-    t = top[ti, tj, tk]
-    if t < 0:
-        m = _alloc(mid_free, meta, 0, 2, mids.shape[0])
-        if m == OVERFLOW:
-            return OVERFLOW
-        mids[m, :, :, :] = t
-        top[ti, tj, tk] = m
-        t = m
+    t = _ensure_mid(top, mids, mid_free, meta, bi >> 3, bj >> 3, bk >> 3)
+    if t == OVERFLOW:
+        return OVERFLOW
     c = mids[t, bi & 7, bj & 7, bk & 7]
     if c >= 0:
         return c
@@ -101,16 +109,11 @@ def ensure_leaf(top, mids, leaves, mid_free, leaf_free, meta, bi, bj, bk):
 def _set_block_uniform(top, mids, leaves, mid_free, leaf_free, meta, bi, bj, bk, state):
     """Make block (bi, bj, bk) uniformly ``state``, freeing its leaf; False on overflow."""
     ti, tj, tk = bi >> 3, bj >> 3, bk >> 3
-    t = top[ti, tj, tk]
-    if t < 0:
-        if -1 - t == state:
-            return True
-        m = _alloc(mid_free, meta, 0, 2, mids.shape[0])
-        if m == OVERFLOW:
-            return False
-        mids[m, :, :, :] = t
-        top[ti, tj, tk] = m
-        t = m
+    if top[ti, tj, tk] == -1 - state:
+        return True
+    t = _ensure_mid(top, mids, mid_free, meta, ti, tj, tk)
+    if t == OVERFLOW:
+        return False
     c = mids[t, bi & 7, bj & 7, bk & 7]
     if c >= 0:
         leaf_free[meta[3]] = c
