@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from explorer.exceptions import ExplorerError, InvalidInputError
+from explorer.exceptions import ExplorerError, InvalidInputError, MapFormatError
 
 BENCHMARKS = ("sweep", "memory", "sim", "episode")
 
@@ -76,6 +76,14 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export(args: argparse.Namespace) -> int:
+    from explorer.export import export_map
+
+    path = export_map(args.map, args.format, args.out)
+    print(path)
+    return 0
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> Any:
         # one line, exit 2 (argparse's default prints the whole usage first)
@@ -128,6 +136,16 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=_run)
 
+    from explorer.export import FORMATS
+
+    e = sub.add_parser("export", help="export a map.npz for other tools")
+    e.add_argument("map", help="the map.npz to export")
+    e.add_argument("--format", required=True, choices=FORMATS,
+                   help="bt/ot: OctoMap; bound.*: outer bound mesh; surface.*: localized "
+                        "surface mesh; points.ply: Contact points with normals")
+    e.add_argument("--out", default=None, help="output file (default: beside the map)")
+    e.set_defaults(func=_export)
+
     b = sub.add_parser("bench", help="run a benchmark and print one JSON line")
     b.add_argument("what", choices=BENCHMARKS)
     b.add_argument("--seed", type=int, default=0)
@@ -166,7 +184,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(exc.code or 0)
     try:
         return int(args.func(args))
-    except (InvalidInputError, ObjectSpecError, ObjectPlacementError) as exc:
+    except (InvalidInputError, MapFormatError, ObjectSpecError, ObjectPlacementError) as exc:
         print(f"explorer: error: {exc}", file=sys.stderr)
         return 2
     except ExplorerError as exc:

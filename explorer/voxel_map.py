@@ -56,10 +56,13 @@ class Grid:
     shape: tuple[int, int, int]
 
     @classmethod
-    def from_bounds(cls, lo: ArrayLike, hi: ArrayLike, resolution: float) -> Grid:
+    def from_bounds(
+        cls, lo: ArrayLike, hi: ArrayLike, resolution: float, snap: bool = True
+    ) -> Grid:
         """Grid covering the box ``lo``..``hi`` [m] with voxels of ``resolution`` [m].
 
-        The box is rounded outwards to whole voxels.
+        The box is rounded outwards to whole voxels; with ``snap`` (the default)
+        the origin is first moved down onto a multiple of the resolution.
 
         Raises:
             InvalidInputError: resolution not a positive finite number, or bounds
@@ -78,6 +81,11 @@ class Grid:
         extent = (hi_a - lo_a) / res
         if np.any(extent > 2.0**40):
             raise TargetVolumeError(f"target {extent.tolist()} voxels per axis cannot be held")
+        if snap:
+            # voxel faces on multiples of the resolution: the map's voxels are then exactly
+            # the leaves of an OctoMap of that resolution (see explorer.export)
+            lo_a = np.floor(lo_a / res + 1e-9) * res
+            extent = (hi_a - lo_a) / res
         n = np.maximum(np.ceil(extent - 1e-9), 1).astype(np.int64)
         return cls(tuple(lo_a.tolist()), res, tuple(int(v) for v in n))  # type: ignore[arg-type]
 
@@ -175,9 +183,14 @@ class VoxelMap:
         self._grow(8, 64)
 
     @classmethod
-    def from_bounds(cls, lo: ArrayLike, hi: ArrayLike, resolution: float = 0.001) -> VoxelMap:
-        """Map over the box ``lo``..``hi`` [m] at ``resolution`` [m] (default 1 mm)."""
-        return cls(Grid.from_bounds(lo, hi, resolution))
+    def from_bounds(
+        cls, lo: ArrayLike, hi: ArrayLike, resolution: float = 0.001, snap: bool = True
+    ) -> VoxelMap:
+        """Map over the box ``lo``..``hi`` [m] at ``resolution`` [m] (default 1 mm).
+
+        See :meth:`Grid.from_bounds` for ``snap``.
+        """
+        return cls(Grid.from_bounds(lo, hi, resolution, snap))
 
     # -- basic properties --------------------------------------------------------
     @property
