@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import os
 import platform
 import time
 from collections.abc import Callable
@@ -121,10 +122,13 @@ def memory_path(length: float = 2.0, step: float = 0.002) -> list[NDArray[np.flo
     """
     s = np.linspace(0.0, 1.0, 20001)
     curve = np.stack(
-        [0.5 + 0.35 * np.sin(2 * np.pi * s), 0.5 + 0.35 * np.sin(4 * np.pi * s + 0.5),
-         0.5 + 0.35 * np.sin(2 * np.pi * s + 1.3)],
+        [
+            0.5 + 0.35 * np.sin(2 * np.pi * s),
+            0.5 + 0.35 * np.sin(4 * np.pi * s + 0.5),
+            0.5 + 0.35 * np.sin(2 * np.pi * s + 1.3),
+        ],
         axis=1,
-    )  # fmt: skip
+    )
     seg = np.linalg.norm(np.diff(curve, axis=0), axis=1)
     arc = np.concatenate([[0.0], np.cumsum(seg)])
     # use the first `length` metres of the (longer) closed curve
@@ -209,4 +213,45 @@ def bench_episode(
         "contacts_detected": m["contacts_detected"],
         "seed": seed,
         "python": platform.python_version(),
+    }
+
+
+def bench_batch(
+    seed: int = 0,
+    episodes: int = 8,
+    budget: float = 20.0,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Episodes per hour with 1 and with 2 worker processes on the same grid."""
+    import tempfile
+
+    from explorer.batch import Task, run_batch
+
+    say = progress or (lambda _msg: None)
+    objects = ["box", "cylinder", "sphere", "l_block"]
+    tasks = [
+        Task(objects[i % len(objects)], "random", "", seed + i, "none", budget, 0.001)
+        for i in range(episodes)
+    ]
+    rates = {}
+    for workers in (1, 2):
+        with tempfile.TemporaryDirectory() as out:
+            say(f"{episodes} episodes of {budget:.0f} s with {workers} worker(s)")
+            t0 = time.perf_counter()
+            rows = run_batch(tasks, out, workers=workers, pool=True)
+            wall = time.perf_counter() - t0
+            failed = [r for r in rows if r["status"] != "ok"]
+            if failed:
+                raise RuntimeError(f"benchmark episode failed: {failed[0]['error']}")
+            rates[workers] = episodes / wall * 3600.0
+    return {
+        "benchmark": "batch",
+        "episodes_per_hour_1": rates[1],
+        "episodes_per_hour_2": rates[2],
+        "speedup": rates[2] / rates[1],
+        "episodes": episodes,
+        "budget_s": budget,
+        "strategy": "random",
+        "cores": os.cpu_count(),
+        "seed": seed,
     }

@@ -14,8 +14,9 @@ from pathlib import Path
 from typing import Any
 
 from explorer.exceptions import ExplorerError, InvalidInputError, MapFormatError
+from sim.quiet import import_pybullet_quietly
 
-BENCHMARKS = ("sweep", "memory", "sim", "episode")
+BENCHMARKS = ("sweep", "memory", "sim", "episode", "batch")
 
 
 def _progress(msg: str) -> None:
@@ -37,10 +38,14 @@ def _bench(args: argparse.Namespace) -> int:
 
         _progress("stepping the arm and finger against a box")
         result = run_sim_benchmark(seed=args.seed)
-    else:
+    elif args.what == "episode":
         from explorer.bench import bench_episode
 
         result = bench_episode(seed=args.seed, progress=_progress)
+    else:
+        from explorer.bench import bench_batch
+
+        result = bench_batch(seed=args.seed, progress=_progress)
     print(json.dumps(result))
     return 0
 
@@ -73,6 +78,31 @@ def _run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else None
     result, files = run_and_write(cfg, out, quiet=args.quiet)
     print(summary(result, files))
+    return 0
+
+
+def _batch(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from explorer.batch import load_grid, run_batch
+
+    tasks = load_grid(args.grid)
+    if args.workers < 1:
+        raise InvalidInputError(f"--workers must be >= 1, got {args.workers}")
+    bar = tqdm(total=len(tasks), unit="episode", file=sys.stderr, dynamic_ncols=True)
+
+    def progress(done: int, total: int) -> None:
+        bar.update(done - bar.n)
+
+    try:
+        rows = run_batch(tasks, args.out, args.workers, args.ray, progress)
+    finally:
+        bar.close()
+    failed = [r for r in rows if r.get("status") != "ok"]
+    table = Path(args.out) / "results.csv"
+    print(f"{len(rows) - len(failed)} episodes ok, {len(failed)} failed; table: {table}")
+    for r in failed:
+        print(f"failed: {r['id']}: {r['error']}")
     return 0
 
 
@@ -136,13 +166,24 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=_run)
 
+    g = sub.add_parser("batch", help="run a grid of episodes (resumable)")
+    g.add_argument("grid", help="the grid file (TOML; see explorer.batch)")
+    g.add_argument("--out", default="batch", help="output folder (default ./batch)")
+    g.add_argument("--workers", type=int, default=1, help="local worker processes")
+    g.add_argument("--ray", default=None, metavar="ADDRESS", help="run on a Ray cluster")
+    g.set_defaults(func=_batch)
+
     from explorer.export import FORMATS
 
     e = sub.add_parser("export", help="export a map.npz for other tools")
     e.add_argument("map", help="the map.npz to export")
-    e.add_argument("--format", required=True, choices=FORMATS,
-                   help="bt/ot: OctoMap; bound.*: outer bound mesh; surface.*: localized "
-                        "surface mesh; points.ply: Contact points with normals")
+    e.add_argument(
+        "--format",
+        required=True,
+        choices=FORMATS,
+        help="bt/ot: OctoMap; bound.*: outer bound mesh; surface.*: localized "
+        "surface mesh; points.ply: Contact points with normals",
+    )
     e.add_argument("--out", default=None, help="output file (default: beside the map)")
     e.set_defaults(func=_export)
 
@@ -153,29 +194,9 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _import_pybullet_quietly() -> None:
-    """Import pybullet with its build-time banner sent to stderr, not stdout.
-
-    stdout carries results (one JSON line for benchmarks), so nothing else may
-    appear there.
-    """
-    import os
-
-    if "pybullet" in sys.modules:
-        return
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        os.dup2(2, 1)
-        import pybullet  # noqa: F401
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``explorer`` console script."""
-    _import_pybullet_quietly()
+    import_pybullet_quietly()
     from sim.exceptions import ObjectPlacementError, ObjectSpecError
 
     try:
