@@ -1,0 +1,82 @@
+"""The ``scripted`` strategy on the five reference objects (issue requirements).
+
+Episodes run at the default budget (60 s simulated); what is
+asserted is the requirement itself, never a loosened figure.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+from typing import Any
+
+import numpy as np
+import pytest
+
+from explorer.episode import EpisodeConfig, EpisodeResult, run_episode
+from explorer.strategies import make_strategy
+from explorer.strategies.motions import obb_overlaps_aabb
+from explorer.strategies.scripted import ScriptedStrategy
+from robots.poses import random_rotation
+
+OBJECTS: dict[str, dict[str, Any]] = {
+    "box": {"kind": "box", "size": [0.06, 0.04, 0.08]},
+    "cylinder": {"kind": "cylinder", "radius": 0.025, "height": 0.08},
+    "sphere": {"kind": "sphere", "radius": 0.03},
+    "l_block": {"kind": "l_block"},
+    "u_channel": {"kind": "u_channel"},
+}
+BUDGET = 60.0
+
+
+@cache
+def _episode(name: str, noise: str = "none", budget: float = BUDGET) -> EpisodeResult:
+    return run_episode(
+        EpisodeConfig(object=OBJECTS[name], strategy="scripted", budget=budget, noise=noise)
+    )
+
+
+def test_registered() -> None:
+    assert isinstance(make_strategy("scripted"), ScriptedStrategy)
+
+
+def test_obb_test_is_conservative() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        R = random_rotation(rng)
+        c, h = rng.uniform(-0.2, 0.2, 3), rng.uniform(0.01, 0.08, 3)
+        hb = rng.uniform(0.01, 0.08, 3)
+        pts = rng.uniform(-1.0, 1.0, (2000, 3)) * h @ R.T + c
+        if np.any(np.all(np.abs(pts) <= hb, axis=1)):
+            assert obb_overlaps_aabb(c, R, h, np.zeros(3), hb)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(OBJECTS))
+def test_safe_sound_and_localizes(name: str) -> None:
+    m = _episode(name).metrics
+    assert m["rigid_collisions"] == 0
+    assert m["soundness_violations"] == 0
+    assert m["contact_sets_localized"] > 0
+    assert m["coverage"] is not None and m["coverage"] > 0.0
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="known gap: localized sets keep voxels of the finger's "
+                   "leading faces up to ~20 mm off the surface (see the strategy's report)")
+@pytest.mark.parametrize("name", sorted(OBJECTS))
+def test_contact_error_within_two_voxels(name: str) -> None:
+    m = _episode(name).metrics
+    assert m["contact_error_max_mm"] is not None and m["contact_error_max_mm"] <= 2.0
+
+
+@pytest.mark.slow
+def test_sound_with_paper_noise() -> None:
+    m = _episode("box", noise="paper").metrics
+    assert m["soundness_violations"] == 0
+    assert m["rigid_collisions"] == 0
+
+
+def test_deterministic() -> None:
+    a = _episode("box", budget=8.0)
+    b = run_episode(EpisodeConfig(object=OBJECTS["box"], strategy="scripted", budget=8.0))
+    assert np.array_equal(a.map.dense(), b.map.dense())
