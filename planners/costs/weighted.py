@@ -1,0 +1,49 @@
+"""A weighted sum of cost functions (what ``--cost narrowing=5,path_length=1`` builds)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planners.costs.base import CostContext, CostFunction, StateBatch
+
+
+class WeightedSum(CostFunction):
+    """``sum_i w_i c_i(q)``; each term is validated on its own, so errors name it.
+
+    Args:
+        terms: ``(weight, cost function)`` pairs; weights finite and >= 0.
+    """
+
+    name: ClassVar[str] = "weighted_sum"
+
+    def __init__(self, terms: Sequence[tuple[float, CostFunction]]) -> None:
+        if not terms:
+            raise ValueError("a weighted sum needs at least one term")
+        for w, c in terms:
+            if not (np.isfinite(w) and w >= 0.0):
+                raise ValueError(f"weight of {c.name!r} must be finite and >= 0, got {w!r}")
+        self.terms = tuple((float(w), c) for w, c in terms)
+
+    def bind(self, context: CostContext) -> None:  # noqa: D102
+        super().bind(context)
+        for _, c in self.terms:
+            c.bind(context)
+
+    @property
+    def floor(self) -> float:
+        """Lower bound [1/rad] of the summed density."""
+        return sum(w * c.lower_bound for w, c in self.terms)
+
+    def density(self, batch: StateBatch) -> NDArray[np.float64]:  # noqa: D102
+        out = np.zeros(len(batch))
+        for w, c in self.terms:
+            if w:
+                out += w * c.checked_density(batch)
+        return out
+
+    def describe(self) -> str:  # noqa: D102
+        return ",".join(f"{c.describe()}={w:g}" for w, c in self.terms)
