@@ -136,90 +136,137 @@ def _target_box(world: World, cfg: EpisodeConfig) -> tuple[NDArray, NDArray]:
     return lo, hi
 
 
+class EpisodeRuntime:
+    """The world, kinematics, map, sweeper and detector of one episode, and its tick.
+
+    :func:`run_episode` drives it with a strategy; the Gymnasium environment
+    (:mod:`explorer.gym_env`) drives it with actions. Close it (or use it as a
+    context manager) to release the simulator.
+    """
+
+    def __init__(self, cfg: EpisodeConfig) -> None:
+        self.config = cfg
+        self.noise = NoiseModel.from_name(cfg.noise)
+        self.options = WorldOptions(noise=self.noise)
+        self.world = World([dict(cfg.object)], self.options, seed=cfg.seed)
+        try:
+            world = self.world
+            self.kinematics = FingerArmKinematics(world.spec)
+            links = dict(world.spec.shapes)
+            sensing = list(world.spec.SENSING_LINKS)
+            self.margin = (
+                cfg.margin
+                if cfg.margin is not None
+                else sweeper_margin(self.noise, self.kinematics, list(links))
+            )
+            self.target_lo, self.target_hi = _target_box(world, cfg)
+            self.map = VoxelMap.from_bounds(self.target_lo, self.target_hi, cfg.resolution)
+            self.sweeper = Sweeper(
+                self.map,
+                links,
+                sensing,
+                SweeperOptions(margin=self.margin, span_threshold=cfg.span_threshold),
+            )
+            threshold = np.deg2rad(cfg.contact_threshold_deg)
+            self.detector = ContactDetector(
+                DetectorOptions(threshold=threshold, release=min(np.deg2rad(12.0), threshold))
+            )
+            self.context = StrategyContext(
+                kinematics=self.kinematics,
+                finger=world.spec,
+                target_lo=self.target_lo,
+                target_hi=self.target_hi,
+                q_lower=world.arm_lower.copy(),
+                q_upper=world.arm_upper.copy(),
+                time_step=self.options.time_step,
+                max_joint_velocity=0.3,
+                rng=np.random.default_rng(cfg.seed),
+            )
+            self.first = world.reset(cfg.seed)
+        except BaseException:
+            self.world.close()
+            raise
+
+    def tick(self, command: Any = None) -> Tick:
+        """One control tick: step the simulator, then kinematics, detector and sweeper."""
+        obs = self.world.step(command)
+        poses = self.kinematics.link_poses(obs.q_arm, obs.finger_angles)
+        contact = self.detector.update(obs.finger_angles, obs.t)
+        update = self.sweeper.update(poses, contact, obs.t)
+        return Tick(obs, contact, update, self.world.path_done)
+
+    def metrics(self) -> dict[str, Any]:
+        """Ground-truth metrics of the map now, with the sweeper's counts (never for the agent)."""
+        placed = self.world.objects[0]
+        out: dict[str, Any] = {}
+        if placed.shape is not None:
+            out.update(map_metrics(self.map, Solid(placed.shape, placed.pose, placed.name)))
+        else:
+            unknown = (
+                "soundness_violations",
+                "contact_error_max_mm",
+                "contact_error_mean_mm",
+                "coverage",
+                "free_coverage",
+            )
+            out.update(dict.fromkeys(unknown))  # no ground-truth solid for a URDF
+            out.update({"map_nodes": self.map.node_count(), "map_bytes": self.map.nbytes})
+        out.update(self.sweeper.stats())
+        out["rigid_collisions"] = self.world.rigid_collision_count
+        return out
+
+    def close(self) -> None:
+        """Release the simulator."""
+        self.world.close()
+
+    def __enter__(self) -> EpisodeRuntime:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
 def run_episode(
     cfg: EpisodeConfig,
     progress: Callable[[float], None] | None = None,
     record: bool = False,
 ) -> EpisodeResult:
     """Run one closed-loop episode; ``progress`` gets the simulated time [s] now and then."""
-    noise = NoiseModel.from_name(cfg.noise)
-    options = WorldOptions(noise=noise)
     wall0 = time.perf_counter()
-    with World([dict(cfg.object)], options, seed=cfg.seed) as world:
-        kin = FingerArmKinematics(world.spec)
-        links = dict(world.spec.shapes)
-        sensing = list(world.spec.SENSING_LINKS)
-        margin = cfg.margin if cfg.margin is not None else sweeper_margin(noise, kin, list(links))
-        lo, hi = _target_box(world, cfg)
-        vmap = VoxelMap.from_bounds(lo, hi, cfg.resolution)
-        sweeper = Sweeper(
-            vmap, links, sensing, SweeperOptions(margin=margin, span_threshold=cfg.span_threshold)
-        )
-        threshold = np.deg2rad(cfg.contact_threshold_deg)
-        detector = ContactDetector(
-            DetectorOptions(threshold=threshold, release=min(np.deg2rad(12.0), threshold))
-        )
-        rng = np.random.default_rng(cfg.seed)
-        ctx = StrategyContext(
-            kinematics=kin,
-            finger=world.spec,
-            target_lo=lo,
-            target_hi=hi,
-            q_lower=world.arm_lower.copy(),
-            q_upper=world.arm_upper.copy(),
-            time_step=options.time_step,
-            max_joint_velocity=0.3,
-            rng=rng,
-        )
-        strategy = make_strategy(cfg.strategy, **dict(cfg.strategy_options))
-        obs = world.reset(cfg.seed)
-        strategy.reset(ctx, obs)
+    strategy = make_strategy(cfg.strategy, **dict(cfg.strategy_options))
+    with EpisodeRuntime(cfg) as rt:
+        strategy.reset(rt.context, rt.first)
         command = None
-        n_steps = round(cfg.budget / options.time_step)
+        n_steps = round(cfg.budget / rt.options.time_step)
         rows: list[tuple[float, ...]] = []
         every = max(1, n_steps // 200)
         loop0 = time.perf_counter()
         for step in range(n_steps):
-            obs = world.step(command)
-            poses = kin.link_poses(obs.q_arm, obs.finger_angles)
-            contact = detector.update(obs.finger_angles, obs.t)
-            update = sweeper.update(poses, contact, obs.t)
-            decision = strategy.next_command(Tick(obs, contact, update, world.path_done), sweeper)
+            tick = rt.tick(command)
+            decision = strategy.next_command(tick, rt.sweeper)
             if decision is DONE:
                 break
-            command = decision  # type: ignore[assignment]
+            command = decision
             if record:
-                rows.append((obs.t, *obs.q_arm, *obs.finger_angles, float(contact)))
+                obs = tick.obs
+                rows.append((obs.t, *obs.q_arm, *obs.finger_angles, float(tick.in_contact)))
             if progress is not None and step % every == 0:
-                progress(world.time)
+                progress(rt.world.time)
         loop_wall = time.perf_counter() - loop0
-        sim_time = world.time
-        placed = world.objects[0]
-        rigid = world.rigid_collision_count
-    wall = time.perf_counter() - wall0
-    metrics: dict[str, Any] = {}
-    if placed.shape is not None:
-        metrics.update(map_metrics(vmap, Solid(placed.shape, placed.pose, placed.name)))
-    else:
-        unknown = (
-            "soundness_violations",
-            "contact_error_max_mm",
-            "contact_error_mean_mm",
-            "coverage",
-            "free_coverage",
-        )
-        metrics.update(dict.fromkeys(unknown))  # no ground-truth solid for a URDF
-        metrics.update({"map_nodes": vmap.node_count(), "map_bytes": vmap.nbytes})
-    metrics.update(sweeper.stats())
+        sim_time = rt.world.time
+        placed = rt.world.objects[0]
+        metrics = rt.metrics()
+        vmap, sweeper, margin = rt.map, rt.sweeper, rt.margin
+        lo, hi = rt.target_lo, rt.target_hi
+    planning = getattr(strategy, "planning_times", None)
     metrics.update(
         {
-            "rigid_collisions": rigid,
             "sim_time_s": sim_time,
-            "wall_time_s": wall,
+            "wall_time_s": time.perf_counter() - wall0,
             "loop_wall_time_s": loop_wall,
             # simulated seconds per wall second of the closed loop (set-up and metrics excluded)
             "real_time_factor": sim_time / loop_wall if loop_wall > 0 else None,
-            "planning_time_p50_s": None,
+            "planning_time_p50_s": float(np.median(planning)) if planning else None,
         }
     )
     trace = None
