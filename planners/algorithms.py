@@ -26,9 +26,17 @@ class Algorithm:
     optimizing: bool
 
 
+def _rrtstar(si: ob.SpaceInformation) -> ob.Planner:
+    # k-nearest rewiring: fewer (Python) motion costs per iteration than the r-disc default
+    p = og.RRTstar(si)
+    p.setKNearest(True)
+    p.setGoalBias(0.1)
+    return p
+
+
 ALGORITHMS: dict[str, Algorithm] = {
     a.name: a for a in (
-        Algorithm("rrtstar", og.RRTstar, True),
+        Algorithm("rrtstar", _rrtstar, True),
         Algorithm("informed_rrtstar", og.InformedRRTstar, True),
         Algorithm("bitstar", og.BITstar, True),
         Algorithm("aorrtc", og.AORRTC, True),

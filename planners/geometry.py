@@ -129,8 +129,8 @@ class ArmGeometry:
         model = kinematics.model
         self.lower = kinematics.lower.copy()
         self.upper = kinematics.upper.copy()
-        self._placements = np.array([model.jointPlacements[i].homogeneous
-                                     for i in range(1, N_ARM + 1)])
+        self._placements = np.ascontiguousarray([model.jointPlacements[i].homogeneous
+                                                 for i in range(1, N_ARM + 1)])
         data = model.createData()
         q = np.zeros(model.nq)
         q[:N_ARM] = READY_Q
@@ -247,7 +247,15 @@ class ArmGeometry:
 
     # ------------------------------------------------------------------ kinematics
     def joint_frames(self, q: ArrayLike) -> NDArray[np.float64]:
-        """World frames (n, 8, 4, 4) of the base (index 0) and joints 1..7 for q (n, 7)."""
+        """World frames (n, 8, 4, 4) of the base (index 0) and joints 1..7 for q (n, 7).
+
+        Compiled; :meth:`joint_frames_reference` is the numpy version it is tested against.
+        """
+        qa = np.ascontiguousarray(np.asarray(q, dtype=np.float64).reshape(-1, N_ARM))
+        return _kernels.joint_frames(qa, self._placements)
+
+    def joint_frames_reference(self, q: ArrayLike) -> NDArray[np.float64]:
+        """:meth:`joint_frames` in numpy."""
         qa = np.asarray(q, dtype=np.float64).reshape(-1, N_ARM)
         n = len(qa)
         out = np.empty((n, N_ARM + 1, 4, 4))
@@ -277,7 +285,7 @@ class ArmGeometry:
     def distal_points(self, frames: NDArray[np.float64]) -> NDArray[np.float64]:
         """World positions (n, p, 3) of the distal link's volume samples."""
         F = frames[:, self.distal_joint]
-        return np.einsum("nij,pj->npi", F[:, :3, :3], self.distal_samples) + F[:, None, :3, 3]
+        return self.distal_samples @ F[:, :3, :3].transpose(0, 2, 1) + F[:, None, :3, 3]
 
     def motion_bound(self, dq: ArrayLike) -> NDArray[np.float64]:
         """Upper bound [m] on how far any checked point moves for joint steps dq (n, 7) [rad]."""

@@ -79,3 +79,76 @@ def min_capsule_gap(frames, joint, a, b, radius, pi, pk):  # pragma: no cover - 
                 best = g
         out[s] = best
     return out
+
+
+@nb.njit(cache=True)
+def _field_lb(x, y, z, origin, cell, D):  # pragma: no cover - compiled
+    """:meth:`planners.validity.DistanceField.lower_bound` for one point."""
+    nx, ny, nz = D.shape
+    px = min(max(x, origin[0]), origin[0] + nx * cell)
+    py = min(max(y, origin[1]), origin[1] + ny * cell)
+    pz = min(max(z, origin[2]), origin[2] + nz * cell)
+    i = min(max(int(np.floor((px - origin[0]) / cell)), 0), nx - 1)
+    j = min(max(int(np.floor((py - origin[1]) / cell)), 0), ny - 1)
+    k = min(max(int(np.floor((pz - origin[2]) / cell)), 0), nz - 1)
+    d = D[i, j, k]
+    if np.isinf(d):
+        return np.inf
+    vx = px - (origin[0] + (i + 0.5) * cell)
+    vy = py - (origin[1] + (j + 0.5) * cell)
+    vz = pz - (origin[2] + (k + 0.5) * cell)
+    inner = max(0.0, d - np.sqrt(vx * vx + vy * vy + vz * vz) - 0.5 * np.sqrt(3.0) * cell)
+    ox, oy, oz = x - px, y - py, z - pz
+    return np.sqrt(ox * ox + oy * oy + oz * oz + inner * inner)
+
+
+@nb.njit(cache=True)
+def spheres_clear(frames, joint, center, need, table_check, table_z, origin, cell, D,
+                  ok):  # pragma: no cover - compiled
+    """Clear ``ok[s]`` when a sphere of state s is within ``need`` of a blocked cell.
+
+    Also where ``table_check`` and the sphere dips below ``table_z``
+    (see :mod:`planners.validity`).
+    """
+    n = frames.shape[0]
+    m = joint.shape[0]
+    for s in range(n):
+        if not ok[s]:
+            continue
+        for c in range(m):
+            F = frames[s, joint[c]]
+            x = F[0, 0] * center[c, 0] + F[0, 1] * center[c, 1] + F[0, 2] * center[c, 2] + F[0, 3]
+            y = F[1, 0] * center[c, 0] + F[1, 1] * center[c, 1] + F[1, 2] * center[c, 2] + F[1, 3]
+            z = F[2, 0] * center[c, 0] + F[2, 1] * center[c, 1] + F[2, 2] * center[c, 2] + F[2, 3]
+            if table_check[c] and z - need[c] < table_z:
+                ok[s] = False
+                break
+            if _field_lb(x, y, z, origin, cell, D) <= need[c]:
+                ok[s] = False
+                break
+
+
+@nb.njit(cache=True)
+def joint_frames(q, placements):  # pragma: no cover - compiled
+    """World frames (n, 8, 4, 4): base, then joint i = frame(i-1) @ placement(i) @ Rz(q_i)."""
+    n, dof = q.shape
+    out = np.zeros((n, dof + 1, 4, 4))
+    for s in range(n):
+        for r in range(4):
+            out[s, 0, r, r] = 1.0
+        for i in range(dof):
+            A = out[s, i]
+            P = placements[i]
+            c = np.cos(q[s, i])
+            sn = np.sin(q[s, i])
+            B = out[s, i + 1]
+            for r in range(4):
+                m0 = A[r, 0] * P[0, 0] + A[r, 1] * P[1, 0] + A[r, 2] * P[2, 0] + A[r, 3] * P[3, 0]
+                m1 = A[r, 0] * P[0, 1] + A[r, 1] * P[1, 1] + A[r, 2] * P[2, 1] + A[r, 3] * P[3, 1]
+                m2 = A[r, 0] * P[0, 2] + A[r, 1] * P[1, 2] + A[r, 2] * P[2, 2] + A[r, 3] * P[3, 2]
+                m3 = A[r, 0] * P[0, 3] + A[r, 1] * P[1, 3] + A[r, 2] * P[2, 3] + A[r, 3] * P[3, 3]
+                B[r, 0] = m0 * c + m1 * sn
+                B[r, 1] = m1 * c - m0 * sn
+                B[r, 2] = m2
+                B[r, 3] = m3
+    return out

@@ -29,8 +29,10 @@ def motion_cost(cost: CostFunction, context: CostContext, q0: NDArray[np.float64
     length = float(np.linalg.norm(q1 - q0))
     if length == 0.0:
         return 0.0
+    if cost.constant_density is not None:  # e.g. path_length: no need to sample
+        return length * cost.constant_density
     n = max(1, math.ceil(length / resolution))
-    t = np.linspace(0.0, 1.0, n + 1)[:, None]
+    t = (np.arange(n + 1, dtype=np.float64) / n)[:, None]
     d = cost.checked_density(StateBatch(q0 + (q1 - q0) * t, context))
     return float(length * (d[:-1] + d[1:]).sum() / (2 * n))
 

@@ -69,7 +69,7 @@ class PlannerOptions:
     seed: int = 1
     cost_resolution: float = 0.05
     goal_threshold: float = 1e-3
-    range: float | None = 0.5
+    range: float | None = 1.0
     validity: ValidityOptions = field(default_factory=ValidityOptions)
 
     def __post_init__(self) -> None:

@@ -35,14 +35,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from planners import kernels as _kernels_module
 from planners.edt import distance_to_mask
 from planners.exceptions import OptionsError
 from planners.geometry import BASE_LINKS, LINK_ORDER, ArmGeometry
 from planners.map_view import CONTACT, EMPTY, MapSnapshot
+
+_kernels: Any = _kernels_module  # numba dispatchers are untyped
 
 
 @dataclass(frozen=True)
@@ -145,6 +149,7 @@ class ValidityChecker:
         self._distal_need = geometry.distal.radius + half
         base = np.isin(geometry.rigid.link, [LINK_ORDER.index(b) for b in BASE_LINKS])
         self._table_rigid = ~base
+        self._table_distal = np.ones(len(geometry.distal.radius), dtype=bool)
         self._table_z = o.table_height + o.table_clearance
         self.checked_states = 0
 
@@ -163,6 +168,31 @@ class ValidityChecker:
         return self._check(np.asarray(q, dtype=np.float64).reshape(1, 7), explain=True)[1]
 
     def _check(self, q: NDArray[np.float64], explain: bool) -> tuple[NDArray[np.bool_], list[str]]:
+        if not explain:
+            return self._check_fast(q), []
+        return self._check_reference(q, explain)
+
+    def _check_fast(self, q: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Compiled :meth:`_check_reference` (a test holds them equal)."""
+        g, o = self.geometry, self.options
+        self.checked_states += len(q)
+        ok = np.all((q >= g.lower) & (q <= g.upper), axis=1)
+        frames = np.ascontiguousarray(g.joint_frames(q))
+        rf, cf = self.rigid_field, self.contact_field
+        _kernels.spheres_clear(frames, g.rigid.joint, g.rigid.center, self._rigid_need,
+                               self._table_rigid, self._table_z, rf.origin, rf.cell,
+                               rf.distance, ok)
+        _kernels.spheres_clear(frames, g.distal.joint, g.distal.center, self._distal_need,
+                               self._table_distal, self._table_z, cf.origin, cf.cell,
+                               cf.distance, ok)
+        if ok.any():
+            idx = np.flatnonzero(ok)
+            gap = g.self_collision_gap(frames[idx])
+            ok[idx] = gap > o.self_clearance + o.motion_resolution
+        return ok
+
+    def _check_reference(self, q: NDArray[np.float64], explain: bool
+                         ) -> tuple[NDArray[np.bool_], list[str]]:
         g, o = self.geometry, self.options
         self.checked_states += len(q)
         reasons: list[str] = []

@@ -113,6 +113,11 @@ class CostFunction(ABC):
     #: a value the density never goes below [1/rad]
     lower_bound: ClassVar[float] = 0.0
 
+    @property
+    def constant_density(self) -> float | None:
+        """The density when it is the same everywhere (motion costs skip sampling), else None."""
+        return None
+
     def bind(self, context: CostContext) -> None:
         """Attach the query's context (called once per query, before any density)."""
         self.context = context

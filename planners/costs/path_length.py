@@ -16,5 +16,9 @@ class PathLength(CostFunction):
     name: ClassVar[str] = "path_length"
     lower_bound: ClassVar[float] = 1.0
 
+    @property
+    def constant_density(self) -> float | None:  # noqa: D102
+        return 1.0
+
     def density(self, batch: StateBatch) -> NDArray[np.float64]:  # noqa: D102
         return np.ones(len(batch))

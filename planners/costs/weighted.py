@@ -38,6 +38,13 @@ class WeightedSum(CostFunction):
         """Lower bound [1/rad] of the summed density."""
         return sum(w * c.lower_bound for w, c in self.terms)
 
+    @property
+    def constant_density(self) -> float | None:  # noqa: D102
+        values = [c.constant_density for w, c in self.terms if w]
+        if any(v is None for v in values):
+            return None
+        return sum(w * (c.constant_density or 0.0) for w, c in self.terms if w)
+
     def density(self, batch: StateBatch) -> NDArray[np.float64]:  # noqa: D102
         out = np.zeros(len(batch))
         for w, c in self.terms:
