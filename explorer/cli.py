@@ -16,7 +16,7 @@ from typing import Any
 from explorer.exceptions import ExplorerError, InvalidInputError, MapFormatError
 from sim.quiet import import_pybullet_quietly
 
-BENCHMARKS = ("sweep", "memory", "sim", "episode", "batch")
+BENCHMARKS = ("sweep", "memory", "sim", "episode", "batch", "planning")
 
 
 def _progress(msg: str) -> None:
@@ -42,10 +42,16 @@ def _bench(args: argparse.Namespace) -> int:
         from explorer.bench import bench_episode
 
         result = bench_episode(seed=args.seed, progress=_progress)
-    else:
+    elif args.what == "batch":
         from explorer.bench import bench_batch
 
         result = bench_batch(seed=args.seed, progress=_progress)
+    else:
+        from planners.bench import bench_planning
+
+        _progress(f"planning queries with {args.planner} and cost {args.cost}")
+        result = bench_planning(planner=args.planner, cost=args.cost, seed=max(1, args.seed))
+        result["benchmark"] = "planning"
     print(json.dumps(result))
     return 0
 
@@ -190,6 +196,8 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="run a benchmark and print one JSON line")
     b.add_argument("what", choices=BENCHMARKS)
     b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--planner", default="rrtstar", help="for 'planning': the OMPL planner")
+    b.add_argument("--cost", default="path_length", help="for 'planning': the cost spec")
     b.set_defaults(func=_bench)
     return p
 
@@ -197,7 +205,19 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``explorer`` console script."""
     import_pybullet_quietly()
+    from planners.exceptions import CostSpecError, UnknownNameError
+    from planners.exceptions import OptionsError as PlannerOptionsError
     from sim.exceptions import ObjectPlacementError, ObjectSpecError
+
+    bad_input = (
+        InvalidInputError,
+        MapFormatError,
+        ObjectSpecError,
+        ObjectPlacementError,
+        UnknownNameError,
+        CostSpecError,
+        PlannerOptionsError,
+    )
 
     try:
         args = build_parser().parse_args(argv)
@@ -205,8 +225,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(exc.code or 0)
     try:
         return int(args.func(args))
-    except (InvalidInputError, MapFormatError, ObjectSpecError, ObjectPlacementError) as exc:
-        print(f"explorer: error: {exc}", file=sys.stderr)
+    except bad_input as exc:
+        message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        print(f"explorer: error: {message}", file=sys.stderr)
         return 2
     except ExplorerError as exc:
         print(f"explorer: failed: {exc}", file=sys.stderr)
