@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 from explorer.strategies.base import Strategy, StrategyContext, Tick
 from explorer.strategies.motions import Clearance, distal_pose, line_waypoints
 from explorer.sweeper import Sweeper
-from robots.finger import deflection_angle
+from robots.finger import FingerSpec, deflection_angle
 from sim.control import JointPath
 from sim.world import Observation
 
@@ -126,10 +126,11 @@ class ScriptedStrategy(Strategy):
             half the context's limit).
         max_velocity: joint speed limit [rad/s] of transfers (default: the context's).
         max_acceleration: joint acceleration limit [rad/s^2] of every path.
-        sweep: after a contact, the finger is backed off to ``backoff`` [m] short
-            of where it first touched and swept this far [m] to either side
-            along the roll axis (guarded), which empties the voxels beside it;
-            0 disables the sweep.
+        sweep: after a contact the deflected link is backed off ``backoff`` [m]
+            along the approach and each face of it (with ``trailing``, the faces
+            that trailed too) is swept by a short guarded move tangential to the
+            surface, so that the face sinks this far [m] into where its shell was
+            (the contact set's free voxels); 0 disables the sweeps.
         backoff: see ``sweep`` [m].
         touch: deflection [rad] read as the first touch (well under the
             detector's threshold, above the sensor noise).
@@ -157,9 +158,10 @@ class ScriptedStrategy(Strategy):
         approach_velocity: float | None = None,
         max_velocity: float | None = None,
         max_acceleration: float = 2.0,
-        sweep: float = 0.012,
-        backoff: float = 0.0015,
+        sweep: float = 0.004,
+        backoff: float = 0.001,
         touch: float = 0.06,
+        trailing: bool = True,
     ) -> None:
         self.tilt = float(tilt)
         self.top_tilt = float(top_tilt)
@@ -182,7 +184,9 @@ class ScriptedStrategy(Strategy):
         self.sweep = float(sweep)
         self.backoff = float(backoff)
         self.touch = float(touch)
+        self.trailing = bool(trailing)
         self._touch_q: NDArray | None = None
+        self._defl_now = self._defl0 = 0.0
         self._ctx: StrategyContext | None = None
 
     # ------------------------------------------------------------------ set-up
@@ -373,34 +377,65 @@ class ScriptedStrategy(Strategy):
         return None
 
     # ------------------------------------------------------------------ the loop
-    def _on_contact(self, seg: _Segment, q: NDArray) -> JointPath:
-        """Back off along the path just run; after an approach, sweep side to side."""
+    def _on_contact(self, seg: _Segment, q: NDArray, obs: Observation) -> JointPath:
+        """Back off to just short of the contact, then sweep the faces that led into it.
+
+        The contact's depth along the approach direction ``d`` is read from the
+        deflected distal link (whose surface touches the object); the undeflected
+        finger is backed off to ``backoff`` [m] short of it. From there each face of
+        the distal link that led into the contact (or ran parallel to the motion)
+        is swept by a short guarded move tangential to the face met: the voxels
+        in front of that face (the contact set's free part) come inside the finger.
+        """
         w = seg.waypoints
         k = int(np.argmin(np.max(np.abs(w - q), axis=1)))
         self._touched = True
         self._contacts += 1
-        self._plan = []
-        T0, d, e = self._probe_frame
+        rest, self._plan = self._plan, []
+        T0, d, _ = self._probe_frame
         kin = self._ctx.kinematics  # type: ignore[union-attr]
-        if seg.kind == "approach" and self._touch_q is not None and self.sweep > 0:
-            j = int(np.argmin(np.max(np.abs(w - self._touch_q), axis=1)))
-            j = max(0, min(j, k) - 1)
-            Tb = distal_pose(kin, self._touch_q)
-            Tb[:3, 3] -= self.backoff * d
-            plan = self._plan_lines(w[j], [Tb, _shift(Tb, self.sweep * e),
-                                           _shift(Tb, -self.sweep * e), Tb, T0],
-                                    [False, True, True, False, False])
+        if seg.kind == "approach" and self.sweep > 0:
+            # the deflected link as it touches, backed off along d: its shells hold the set
+            T_now = distal_pose(kin, q)
+            T_def = kin.link_poses(q, obs.finger_angles)[FingerSpec.DISTAL]
+            over = float(np.max(self._clear.distal_corners(T_now) @ d)
+                         - np.max(self._clear.distal_corners(T_def) @ d))
+            # first straight back along d (the finger relaxes in free space), then turn
+            Tr = _shift(T_now, -(max(over, 0.0) + 2.0 * self.backoff) * d)
+            Tb = _shift(T_def, -self.backoff * d)
+            poses, guarded = [Tr, Tb], [False, True]
+            for t in self._sweep_moves(Tb, d):
+                poses += [_shift(Tb, t), Tb]
+                guarded += [True, False]
+            poses.append(T0)
+            guarded.append(False)
+            plan = self._plan_lines(q, poses, guarded)
             if plan is not None:
-                self._plan = plan
-                return self._send(_Segment(w[j : k + 1][::-1], self._v_slow, False))
-        back = _Segment(w[: k + 1][::-1], self._v_slow, False)
+                plan[1].kind = "sweep"
+                self._plan = plan[1:]
+                return self._send(plan[0])
         if seg.kind == "sweep":
-            plan = self._plan_lines(w[0], [T0], [False])
-            if plan is None:
-                # cannot happen for a sweep planned from T0's line, but stay safe: stop here
-                plan = []
-            self._plan = plan
-        return self._send(back)
+            # back to where the sweep started and carry on with the rest of the plan
+            self._plan = rest[1:] if rest and not rest[0].guarded else rest
+            return self._send(_Segment(w[: k + 1][::-1], self._v_slow, False))
+        self._plan = []
+        return self._send(_Segment(w[: k + 1][::-1], self._v_slow, False))
+
+    def _sweep_moves(self, T: NDArray, d: NDArray) -> list[NDArray]:
+        """Tangential moves [m] that sweep the shells of the distal link's leading faces."""
+        moves = []
+        R = T[:3, :3]
+        for axis in range(3):
+            for sign in (1.0, -1.0):
+                n = sign * R[:, axis]
+                if n @ d < -0.05 and not self.trailing:
+                    continue
+                t = n - (n @ d) * d
+                nt = float(np.linalg.norm(t))
+                if nt < 0.25:
+                    continue  # the face meets the surface nearly flat
+                moves.append(min(self.sweep / nt, 3.0 * self.sweep) * t / nt)
+        return moves
 
     def _plan_lines(self, q0: NDArray, poses: list[NDArray], guarded: list[bool]
                     ) -> list[_Segment] | None:
@@ -419,18 +454,24 @@ class ScriptedStrategy(Strategy):
     def _send(self, seg: _Segment) -> JointPath:
         if seg.guarded:
             self._touch_q = None
+            self._defl0 = self._defl_now
         self._current = seg
         self._q_ref = seg.waypoints[-1].copy()
         return JointPath(seg.waypoints, max_velocity=seg.velocity,
                          max_acceleration=self.max_acceleration)
 
     def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | None:  # noqa: D102
+        self._defl_now = deflection_angle(tick.obs.finger_angles)
         seg = self._current
+        if seg is not None and seg.kind == "sweep" and not tick.in_contact and (
+                deflection_angle(tick.obs.finger_angles) > self._defl0 + self.touch):
+            # a sweep stops at the first touch: pressing on would only risk the finger
+            return self._on_contact(seg, np.asarray(tick.obs.q_arm, dtype=np.float64), tick.obs)
         if seg is not None and seg.guarded:
             if self._touch_q is None and deflection_angle(tick.obs.finger_angles) > self.touch:
                 self._touch_q = np.asarray(tick.obs.q_arm, dtype=np.float64).copy()
             if tick.in_contact:
-                return self._on_contact(seg, np.asarray(tick.obs.q_arm, dtype=np.float64))
+                return self._on_contact(seg, np.asarray(tick.obs.q_arm, dtype=np.float64), tick.obs)
         if seg is not None and not tick.path_done:
             return None
         if self._plan:
@@ -453,6 +494,7 @@ class ScriptedStrategy(Strategy):
         return {
             "name": self.name, "tilt": self.tilt, "top_tilt": self.top_tilt, "roll": self.roll,
             "side": self.side, "sweep": self.sweep, "backoff": self.backoff,
+            "trailing": self.trailing,
             "psi": self.psi, "standoff": self.standoff, "depth": self.depth,
             "clearance": self.clearance, "top_grid": list(self.top_grid),
             "side_columns": self.side_columns, "side_levels": list(self.side_levels),

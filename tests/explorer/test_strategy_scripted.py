@@ -60,10 +60,21 @@ def test_safe_sound_and_localizes(name: str) -> None:
     assert m["coverage"] is not None and m["coverage"] > 0.0
 
 
+#: Measured at budget 60 s, seed 0, noise none (contact_error_max_mm): a localized set
+#: whose free voxels the post-contact face sweeps did not all reach (sets opened by
+#: later re-opens of the same contact, and contacts made during a sweep, are not
+#: swept in turn).
+_ERROR_GAP = {"box": 27.0, "cylinder": 26.0, "sphere": 22.3, "l_block": 28.8}
+
+
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known gap: localized sets keep voxels of the finger's "
-                   "leading faces up to ~20 mm off the surface (see the strategy's report)")
-@pytest.mark.parametrize("name", sorted(OBJECTS))
+@pytest.mark.parametrize("name", [
+    pytest.param(n, marks=pytest.mark.xfail(
+        strict=True, reason=f"known gap: contact error max {_ERROR_GAP[n]} mm measured; "
+        "some localized sets keep free voxels the face sweeps missed"))
+    if n in _ERROR_GAP else n
+    for n in sorted(OBJECTS)
+])
 def test_contact_error_within_two_voxels(name: str) -> None:
     m = _episode(name).metrics
     assert m["contact_error_max_mm"] is not None and m["contact_error_max_mm"] <= 2.0
