@@ -40,7 +40,9 @@ def contact_extent_mm(vmap: VoxelMap, sets: Sequence[ContactSet]) -> dict[int, f
     return out
 
 
-def _project(states: NDArray[np.uint8], extent: NDArray[np.float64], axis: int) -> tuple:
+def _project(
+    states: NDArray[np.uint8], extent: NDArray[np.float64], axis: int
+) -> tuple[NDArray, NDArray, NDArray, NDArray]:
     """Per column: Empty fraction, any PossibleContact, any Contact, least Contact extent."""
     empty = (states == State.EMPTY).mean(axis=axis)
     possible = (states == State.POSSIBLE_CONTACT).any(axis=axis)
@@ -95,7 +97,7 @@ def plot_map(vmap: VoxelMap, sets: Sequence[ContactSet], path: str | Path, title
     )
     for ax, (name, axis, (a, b)) in zip(axes[0], views, strict=True):
         ax.imshow(
-            np.transpose(_rgba(*_project(states, extent, axis), vmax), (1, 0, 2)),
+            np.transpose(_rgba(*_project(states, extent, axis), vmax=vmax), (1, 0, 2)),
             origin="lower",
             extent=(o[a], o[a] + size[a], o[b], o[b] + size[b]),
             interpolation="nearest",

@@ -27,7 +27,7 @@ reward come from the voxel map, and ``sim/`` imports nothing of ``explorer/``.
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -42,7 +42,7 @@ from sim.control import JointPath
 OBS_SIZE = 17
 
 
-class SpaceSweepingEnv(gym.Env):  # type: ignore[misc]
+class SpaceSweepingEnv(gym.Env):
     """Explore an object by touch with the compliant finger (see the module doc).
 
     Args:
@@ -54,7 +54,7 @@ class SpaceSweepingEnv(gym.Env):  # type: ignore[misc]
         localized_weight, emptied_weight, collision_penalty: reward terms.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
+    metadata = {"render_modes": []}  # noqa: RUF012 - Gymnasium's own attribute
 
     def __init__(
         self,
@@ -155,7 +155,7 @@ class SpaceSweepingEnv(gym.Env):  # type: ignore[misc]
         lo, hi = rt.target_lo, rt.target_hi
         goal = np.eye(4)
         goal[:3, :3] = np.diag([1.0, -1.0, -1.0])  # the finger's axis along -z
-        half = rt.context.finger.distal.size[2] / 2
+        half = float(rt.context.finger.distal.local_bounds()[1][2])  # half-length along z
         # the fingertip 10 mm above the object's top, as the target volume gives it
         top = hi[2] - self.config.target_margin
         goal[:3, 3] = [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, top + half + 0.01]
