@@ -194,6 +194,9 @@ class Sweeper:
             raise InvalidInputError(f"contact set {set_id} is {s.status.value}, not open")
         s.status = SetStatus.BOUNDING
         s.t_closed = t
+        if s.size:
+            g = self.map.grid
+            s.normal = self._normal(s, g.centers(g.unlinear(s.voxels)))
 
     # -- steps ------------------------------------------------------------------------
     def _narrow(self, swept: list[tuple[NDArray, NDArray]], t: float) -> list[int]:
@@ -299,8 +302,16 @@ class Sweeper:
         return localized
 
     def _normal(self, s: ContactSet, centers: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Object surface normal: the finger's outward normal at the set's centroid, reversed."""
+        """Object surface normal: the finger's outward surface normal there, reversed.
+
+        The mean of the finger's outward normals at the surface points nearest each
+        of the set's voxels, in the link's pose when the set opened (the centroid
+        alone can lie inside the link, nearest the wrong face).
+        """
         T = s.link_pose
-        local = (centers.mean(axis=0) - T[:3, 3]) @ T[:3, :3]
-        n_local = self._links[s.link].shape.normals(local[None, :])[0]
-        return freeze(-(T[:3, :3] @ n_local))
+        local = (centers - T[:3, 3]) @ T[:3, :3]
+        n_local = self._links[s.link].shape.normals(local).mean(axis=0)
+        norm = float(np.linalg.norm(n_local))
+        if norm < 1e-9:  # opposite faces cancel: no direction can be claimed
+            return freeze(np.full(3, np.nan))
+        return freeze(-(T[:3, :3] @ (n_local / norm)))

@@ -92,6 +92,7 @@ def test_fig3c_a_flat_face_under_the_pad_stays_a_bounding_surface():
     assert len(ijk) - len(layer) <= 4
     sw.close_bounding(s.id, t=1.0)
     assert s.status is SetStatus.BOUNDING
+    assert s.normal is not None and s.normal[1] > 0.99  # the pad's face: the object's +y
     assert np.all(vmap.states_at(ijk) == State.POSSIBLE_CONTACT)
     assert sw.stats()["contact_sets_bounding"] == 1
     with pytest.raises(InvalidInputError, match="not open"):
@@ -133,6 +134,7 @@ def test_fig3d_fingertip_tracing_localizes_a_flat_face():
     ijk = vmap.grid.unlinear(s.voxels)
     assert 1 <= len(ijk) <= 2
     assert s.span is not None and s.span <= R_ + 1e-12
+    assert s.normal is not None and s.normal[1] > 0.9  # the top face's outward normal, +y
     # only the block's top-layer voxels at the touched point remain
     assert set(ijk[:, 1].tolist()) == {95}
     assert set(ijk[:, 0].tolist()) <= {55, 56}
