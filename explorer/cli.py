@@ -112,6 +112,43 @@ def _batch(args: argparse.Namespace) -> int:
     return 0
 
 
+def _grasps(args: argparse.Namespace) -> int:
+    from explorer.grasp_trial import episode_object, try_grasps
+    from explorer.grasps import plan, write_grasps
+
+    map_path = Path(args.map)
+    result = plan(map_path)
+    out = Path(args.out) if args.out else map_path.parent
+    files = write_grasps(result.candidates, out, map_path)
+    summary: dict[str, Any] = {"grasps": len(result.candidates), "file": str(files[0])}
+    if not result.candidates:
+        summary["message"] = result.message
+    if args.trial:
+        if args.top < 1:
+            raise InvalidInputError(f"--top must be >= 1, got {args.top}")
+        trial = try_grasps(
+            result.candidates, episode_object(map_path), top=args.top, seed=args.seed
+        )
+        summary.update(
+            {
+                "success_rate": trial["success_rate"],
+                "tried": trial["tried"],
+                "succeeded": trial["succeeded"],
+            }
+        )
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        if not result.candidates:
+            print(result.message)
+        print(f"{len(result.candidates)} grasp candidates -> {files[0]}")
+        if args.trial:
+            rate = summary["success_rate"]
+            shown = "n/a" if rate is None else f"{rate:.0%}"
+            print(f"simulated trial: {summary['succeeded']}/{summary['tried']} succeeded ({shown})")
+    return 0
+
+
 def _export(args: argparse.Namespace) -> int:
     from explorer.export import export_map
 
@@ -178,6 +215,24 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--workers", type=int, default=1, help="local worker processes")
     g.add_argument("--ray", default=None, metavar="ADDRESS", help="run on a Ray cluster")
     g.set_defaults(func=_batch)
+
+    gr = sub.add_parser("grasps", help="parallel-jaw grasp candidates from a map")
+    gr.add_argument("map", help="the map.npz (its episode.json beside it names the object)")
+    gr.add_argument(
+        "--out",
+        default=None,
+        help="folder for grasps.json and grasps.png (default: beside the map)",
+    )
+    gr.add_argument(
+        "--try",
+        dest="trial",
+        action="store_true",
+        help="execute the top candidates in simulation and report the success rate",
+    )
+    gr.add_argument("--top", type=int, default=5, help="candidates to try (default 5)")
+    gr.add_argument("--seed", type=int, default=0)
+    gr.add_argument("--json", action="store_true", help="print one JSON line")
+    gr.set_defaults(func=_grasps)
 
     from explorer.export import FORMATS
 
