@@ -149,6 +149,25 @@ def _grasps(args: argparse.Namespace) -> int:
     return 0
 
 
+def _compare(args: argparse.Namespace) -> int:
+    from explorer.compare import compare
+
+    if args.workers < 1:
+        raise InvalidInputError(f"--workers must be >= 1, got {args.workers}")
+    result = compare(
+        args.objects,
+        args.strategies,
+        args.seeds,
+        args.budget,
+        Path(args.out),
+        costs=args.costs,
+        workers=args.workers,
+    )
+    for name, path in result["files"].items():
+        print(f"{name}: {path}")
+    return 0
+
+
 def _export(args: argparse.Namespace) -> int:
     from explorer.export import export_map
 
@@ -191,7 +210,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument(
         "--strategy",
         default="scripted",
-        help="scripted | random | module:Class (default: scripted)",
+        help="scripted | planned | random | module:Class (default: scripted)",
     )
     r.add_argument("--cost", default=None, help="cost function(s) for planning strategies")
     r.add_argument("--budget", type=float, default=60.0, help="simulated seconds (default 60)")
@@ -233,6 +252,21 @@ def build_parser() -> argparse.ArgumentParser:
     gr.add_argument("--seed", type=int, default=0)
     gr.add_argument("--json", action="store_true", help="print one JSON line")
     gr.set_defaults(func=_grasps)
+
+    c = sub.add_parser("compare", help="the same objects and seeds under several strategies")
+    c.add_argument(
+        "--objects",
+        nargs="+",
+        default=["box", "cylinder", "sphere", "l_block", "u_channel"],
+        help="--object forms",
+    )
+    c.add_argument("--strategies", nargs="+", default=["planned", "scripted", "random"])
+    c.add_argument("--costs", nargs="+", default=None, help="cost specs for 'planned'")
+    c.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    c.add_argument("--budget", type=float, default=60.0, help="simulated seconds per episode")
+    c.add_argument("--workers", type=int, default=1)
+    c.add_argument("--out", default="compare", help="output folder (default ./compare)")
+    c.set_defaults(func=_compare)
 
     from explorer.export import FORMATS
 
