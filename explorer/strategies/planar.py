@@ -151,7 +151,7 @@ class PlanarStrokeStrategy(Strategy):
         max_joint_step: float = 0.15,
         centring: float = 0.1,
         good_clearance: float = 0.02,
-        min_clearance: float = 0.004,
+        min_clearance: float = 0.0,
     ) -> None:
         self.guide = dict(guide or {"kind": "rectangle", "center": [0.5, 0.0],
                                     "size": [0.06, 0.04]})  # fmt: skip
@@ -349,7 +349,7 @@ class PlanarStrokeStrategy(Strategy):
         raised = []
         for q in (qa, qb):
             T = ctx.kinematics.link_poses(q)[FingerSpec.DISTAL]
-            up = self._chain([(self._lifted(T, h), None) for h in _arange(0.15, 0.01)[1:]], q)
+            up = self._chain([(self._lifted(T, h), None) for h in _arange(0.25, 0.01)[1:]], q)
             raised.append(up)
         if raised[0] is not None and raised[1] is not None:
             via = [*raised[0], *raised[1][::-1]]
@@ -443,7 +443,9 @@ class PlanarStrokeStrategy(Strategy):
         """
         ctx = self._ctx
         assert ctx is not None
-        free: list[_Target] = [(self.distal_pose(cp, self.standoff), None) for cp in poses]
+        # zig-zag out of contact: the band beyond the finger's far side is swept too
+        free: list[_Target] = [(self.distal_pose(cp, self.standoff + 0.004 * (i % 2)), None)
+                               for i, cp in enumerate(poses)]  # fmt: skip
         angles = [self.finger_angles(cp) for cp in poses]
         contact: list[_Target] = [(self.distal_pose(cp, -self.press), a)
                                   for cp, a in zip(poses, angles, strict=True)]  # fmt: skip
@@ -451,11 +453,13 @@ class PlanarStrokeStrategy(Strategy):
                                    for off in np.linspace(self.standoff, 0.0, 4)[1:]]  # fmt: skip
         approach += [(contact[0][0], f * angles[0]) for f in (0.25, 0.5, 0.75)]
         # out of the plane straight up: the solid is a prism, and the finger is outside it
+        # release the spring where the finger is, so that contact ends before it moves
         out_end: list[_Target] = [
-            (self.distal_pose(poses[-1], off), f * angles[-1])
-            for off, f in zip(np.linspace(-self.press, self.standoff, 5),
-                              np.linspace(1.0, 0.0, 5), strict=True)
+            (self.distal_pose(poses[-1], -self.press * f), f * angles[-1])
+            for f in np.linspace(1.0, 0.0, 5)
         ]  # fmt: skip
+        out_end += [(self.distal_pose(poses[-1], off), None)
+                    for off in np.linspace(0.0, self.standoff, 3)[1:]]  # fmt: skip
         up_end: list[_Target] = [(self._lifted(free[-1][0], h), None)
                                  for h in _arange(self.lift, 0.005)[1:]]  # fmt: skip
 
@@ -533,22 +537,26 @@ class PlanarStrokeStrategy(Strategy):
             start = self._blocks[-1][0][-1] if self._blocks else np.asarray(obs.q_arm, float)
             best: tuple[float, int, list[tuple[NDArray, bool]], list[NDArray]] | None = None
             order = sorted(range(4), key=lambda r: r not in self.rolls[-1:])
-            for poses in alternatives:
-                for roll in order:
-                    if best is not None and best[0] >= self.good_clearance:
+            tries = [(poses, roll) for poses in alternatives for roll in order]
+            seeds = self.seeds
+            for k, (poses, roll) in enumerate(tries * 2):  # a second round with more seeds
+                if k == len(tries):
+                    if best is not None:
                         break
-                    self._roll = roll
-                    plan = self._pass_plan(poses, ctx.rng)
-                    if plan is None or plan[0] < self.min_clearance:
-                        continue
-                    jump, safe = self._jump(start, plan[1][0][0][0])
-                    if not safe:
-                        self.failures["jump"] += 1
-                        continue
-                    if best is None or plan[0] > best[0]:
-                        best = (plan[0], roll, plan[1], jump)
-                if best is not None:
+                    self.seeds = 3 * seeds
+                if best is not None and best[0] >= self.good_clearance:
                     break
+                self._roll = roll
+                plan = self._pass_plan(poses, ctx.rng)
+                if plan is None or plan[0] < self.min_clearance:
+                    continue
+                jump, safe = self._jump(start, plan[1][0][0][0])
+                if not safe:
+                    self.failures["jump"] += 1
+                    continue
+                if best is None or plan[0] > best[0]:
+                    best = (plan[0], roll, plan[1], jump)
+            self.seeds = seeds
             if best is None:
                 self.unplanned_passes.append(index)
                 continue
