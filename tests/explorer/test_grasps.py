@@ -243,11 +243,12 @@ def test_ranking_prefers_the_better_antipodal_pair(box_map):
 
     arrays = map_arrays(vmap, sw.sets)
     best = plan_grasps(vmap, arrays=arrays)[0]
-    # tilt one set of the best pair by 20 deg: its candidates must now rank lower
+    # tilt one set of the best pair by 10 deg (inside the 25 deg friction cone, so the pair
+    # survives): its candidates must now rank lower
     tilted = dict(arrays)
     normals = arrays["set_normals"].copy()
     k = best.contacts[0]
-    normals[k] = rotation_about([0, 0, 1], np.deg2rad(20)) @ normals[k]
+    normals[k] = rotation_about([0, 0, 1], np.deg2rad(10)) @ normals[k]
     tilted["set_normals"] = normals
     again = plan_grasps(vmap, arrays=tilted)
     with_k = [c.score for c in again if k in c.contacts]
