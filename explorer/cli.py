@@ -168,6 +168,18 @@ def _compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reproduce(args: argparse.Namespace) -> int:
+    from explorer.reproduce import reproduce_jentoft2011
+    from explorer.run import NOISE_PRESETS
+
+    bad = [n for n in args.noise if n not in NOISE_PRESETS]
+    if bad:
+        raise InvalidInputError(f"unknown noise presets {bad}; known: {list(NOISE_PRESETS)}")
+    reproduce_jentoft2011(Path(args.out), progress=_progress, extra_noise=tuple(args.noise))
+    print(Path(args.out) / "table.json")
+    return 0
+
+
 def _export(args: argparse.Namespace) -> int:
     from explorer.export import export_map
 
@@ -267,6 +279,17 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--workers", type=int, default=1)
     c.add_argument("--out", default="compare", help="output folder (default ./compare)")
     c.set_defaults(func=_compare)
+
+    rp = sub.add_parser("reproduce", help="reproduce an experiment of the paper")
+    rp.add_argument("experiment", choices=["jentoft2011"], help="the planar block/cylinder run")
+    rp.add_argument("--out", default="reproduce-jentoft2011", help="output folder")
+    rp.add_argument(
+        "--noise",
+        nargs="*",
+        default=["paper"],
+        help="extra rows with these noise presets (default: paper)",
+    )
+    rp.set_defaults(func=_reproduce)
 
     from explorer.export import FORMATS
 

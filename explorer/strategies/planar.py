@@ -101,7 +101,11 @@ class PlanarStrokeStrategy(Strategy):
             ``"height"`` [m] of the solid (default 0.16), to keep the arm clear.
         plane_z: height [m] of the plane of the finger.
         deflection: deflection [rad] the contact poses are planned for
-            (between the detector's threshold and the joint limit).
+            (between the detector's threshold and the joint limit). 0.30 rad
+            (17 deg): at 20 deg the spring pressed the block's face hard enough
+            near the joint that pybullet let the link sink 0.7 mm into it, past
+            the sweeper's 0.2 mm margin (7 soundness violations); at 0.30 rad
+            there were none.
         press: how much further [m] the hand presses in than that (small: the
             spring's preload, not the hand, should hold the finger on the object;
             near the joint 1 mm would add about 10 deg).
@@ -133,7 +137,7 @@ class PlanarStrokeStrategy(Strategy):
         self,
         guide: Mapping[str, Any] | None = None,
         plane_z: float = 0.12,
-        deflection: float = float(np.deg2rad(20.0)),
+        deflection: float = 0.30,
         press: float = 0.0002,
         standoff: float = 0.002,
         alpha_max: float = float(np.deg2rad(20.0)),
