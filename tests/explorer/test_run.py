@@ -101,6 +101,8 @@ def test_parse_object_forms(tmp_path):
 
 
 def test_an_interrupted_run_leaves_no_file(tmp_path):
+    import threading
+
     out = tmp_path / "out"
     proc = subprocess.Popen(
         [
@@ -112,7 +114,6 @@ def test_an_interrupted_run_leaves_no_file(tmp_path):
             "random",
             "--budget",
             "600",
-            "--quiet",
             "--out",
             str(out),
         ],
@@ -120,9 +121,24 @@ def test_an_interrupted_run_leaves_no_file(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(6.0)  # set-up done, the episode under way
+    seen: list[str] = []
+    started = threading.Event()
+
+    def watch() -> None:  # the progress bar shows once the episode is under way
+        assert proc.stderr is not None
+        while chunk := proc.stderr.read(64):
+            seen.append(chunk)
+            if "sim s" in "".join(seen):
+                started.set()
+
+    reader = threading.Thread(target=watch, daemon=True)
+    reader.start()
+    assert started.wait(timeout=240), "".join(seen)
+    time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    proc.wait(timeout=120)
+    reader.join(timeout=10)
+    err = "".join(seen)
     assert proc.returncode == 130, err
     assert "interrupted" in err
     assert not out.exists() or not any(out.iterdir())
