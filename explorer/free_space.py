@@ -15,10 +15,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from explorer.edt import distance_to_sites
 from explorer.exceptions import TargetVolumeError
 from explorer.map_io import load_map
 from explorer.voxel_map import State, VoxelMap
+from planners.edt import distance_to_mask
 
 #: Largest target [voxels] for which :meth:`FreeSpace.clearance` builds its distance field.
 MAX_DENSE_VOXELS = 128_000_000
@@ -63,7 +63,7 @@ class FreeSpace:
                 )
             blocked = np.ones(tuple(s + 2 for s in g.shape), dtype=bool)  # a shell outside
             blocked[1:-1, 1:-1, 1:-1] = self.map.dense() != State.EMPTY
-            self._distance = distance_to_sites(blocked) * g.resolution
+            self._distance = distance_to_mask(blocked, g.resolution)
         return self._distance
 
     def clearance(self, points: ArrayLike) -> NDArray[np.float64]:

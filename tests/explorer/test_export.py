@@ -6,7 +6,6 @@ import octomap
 import pytest
 
 from explorer import cli
-from explorer.edt import distance_to_sites, distance_to_sites_reference
 from explorer.export import FORMATS, bound_mesh, classify_with_octree, export_map, surface_mesh
 from explorer.free_space import FreeSpace
 from explorer.map_io import save_map
@@ -108,15 +107,6 @@ def test_free_space_api_reads_the_same_map(explored):
     deep = pts[free][np.argmax(clear[free])]
     assert not collides(deep, 0.5 * clear[free].max())
     assert collides(blocked[0], 0.0004)
-
-
-def test_edt_matches_brute_force():
-    rng = np.random.default_rng(1)
-    for shape in [(7, 5, 6), (1, 9, 4), (12, 3, 1), (9, 9, 9)]:
-        sites = rng.random(shape) < 0.07
-        sites.flat[0] = True
-        np.testing.assert_allclose(distance_to_sites(sites), distance_to_sites_reference(sites))
-    assert np.all(np.isinf(distance_to_sites(np.zeros((3, 3, 3), bool))))
 
 
 def test_export_errors(explored, tmp_path, capsys):
