@@ -149,25 +149,14 @@ def run_task(task: dict[str, Any], out_dir: str) -> dict[str, Any]:
         "noise": t.noise,
     }
     try:
-        from explorer.episode import EpisodeConfig, run_episode
-        from explorer.map_io import save_map
-        from explorer.run import parse_object
+        from explorer.episode import run_episode
+        from explorer.run import episode_config, parse_object, write_outputs
 
-        options = {"cost": t.cost} if t.cost else {}
-        cfg = EpisodeConfig(
-            object=parse_object(t.object),
-            strategy=t.strategy,
-            strategy_options=options,
-            budget=t.budget,
-            resolution=t.resolution,
-            seed=t.seed,
-            noise=t.noise,
+        cfg = episode_config(
+            parse_object(t.object), t.strategy, t.cost, t.budget, t.resolution, t.seed, t.noise
         )
         result = run_episode(cfg)
-        folder.mkdir(parents=True, exist_ok=True)
-        save_map(folder / "map.npz", result.map, result.sweeper.sets)
-        text = json.dumps(result.episode_json(), indent=2, sort_keys=True) + "\n"
-        atomic_write(folder / "episode.json", lambda f: f.write(text.encode()))
+        write_outputs(result, folder, figure=False)
         (folder / "error.json").unlink(missing_ok=True)
         row.update({k: result.metrics.get(k) for k in COLUMNS if k in result.metrics})
         row.update(status="ok", error="")

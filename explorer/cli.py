@@ -57,24 +57,15 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _config(args: argparse.Namespace) -> Any:
-    from explorer.episode import EpisodeConfig
-    from explorer.run import parse_object
+    from explorer.run import episode_config, parse_object
     from explorer.strategies import make_strategy
 
     obj = parse_object(args.object, args.position, args.yaw, args.scale)
-    options: dict[str, Any] = {}
-    if args.cost is not None:
-        options["cost"] = args.cost
-    make_strategy(args.strategy, **options)  # fail early on a bad name or options
-    return EpisodeConfig(
-        object=obj,
-        strategy=args.strategy,
-        strategy_options=options,
-        budget=args.budget,
-        resolution=args.resolution,
-        seed=args.seed,
-        noise=args.noise,
+    cfg = episode_config(
+        obj, args.strategy, args.cost, args.budget, args.resolution, args.seed, args.noise
     )
+    make_strategy(cfg.strategy, **cfg.strategy_options)  # fail early on a bad name or options
+    return cfg
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -93,13 +93,35 @@ def default_out_dir(cfg: EpisodeConfig) -> Path:
     return Path("runs") / name
 
 
-def write_outputs(result: EpisodeResult, out: Path) -> dict[str, Path]:
-    """Write ``episode.json``, ``map.npz`` and ``map.png`` into ``out``."""
+def episode_config(
+    obj: dict[str, Any],
+    strategy: str,
+    cost: str | None,
+    budget: float,
+    resolution: float,
+    seed: int,
+    noise: str,
+) -> EpisodeConfig:
+    """The episode of a parsed object spec; a cost (if any) goes to the strategy."""
+    return EpisodeConfig(
+        object=obj,
+        strategy=strategy,
+        strategy_options={"cost": cost} if cost else {},
+        budget=budget,
+        resolution=resolution,
+        seed=seed,
+        noise=noise,
+    )
+
+
+def write_outputs(result: EpisodeResult, out: Path, figure: bool = True) -> dict[str, Path]:
+    """Write ``map.npz``, ``map.png`` (unless not ``figure``) and, last, ``episode.json``."""
     out.mkdir(parents=True, exist_ok=True)
-    files = {
-        "map": save_map(out / "map.npz", result.map, result.sweeper.sets),
-        "figure": plot_map(result.map, result.sweeper.sets, out / "map.png", title=_title(result)),
-    }
+    files = {"map": save_map(out / "map.npz", result.map, result.sweeper.sets)}
+    if figure:
+        files["figure"] = plot_map(
+            result.map, result.sweeper.sets, out / "map.png", title=_title(result)
+        )
     text = json.dumps(result.episode_json(), indent=2, sort_keys=True) + "\n"
     atomic_write(out / "episode.json", lambda f: f.write(text.encode()))
     files["episode"] = out / "episode.json"
