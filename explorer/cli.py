@@ -57,13 +57,14 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _config(args: argparse.Namespace) -> Any:
-    from explorer.run import episode_config, parse_object
+    from explorer.run import episode_config, parse_friction, parse_object
     from explorer.strategies import make_strategy
 
     obj = parse_object(args.object, args.position, args.yaw, args.scale)
     cfg = episode_config(
-        obj, args.strategy, args.cost, args.budget, args.resolution, args.seed, args.noise
-    )
+        obj, args.strategy, args.cost, args.budget, args.resolution, args.seed, args.noise,
+        parse_friction(args.friction_cone),
+    )  # fmt: skip
     make_strategy(cfg.strategy, **cfg.strategy_options)  # fail early on a bad name or options
     return cfg
 
@@ -224,6 +225,14 @@ def build_parser() -> argparse.ArgumentParser:
         choices=NOISE_PRESETS,
         default="none",
         help="sensor noise preset (paper: 0.5 deg, 0.5 mm)",
+    )
+    r.add_argument(
+        "--friction-cone",
+        default="1.0",
+        metavar="MU|none",
+        help="narrow each contact set to where a single contact with friction <= MU could "
+        "have bent the joint the measured way (default 1.0); none: every candidate, as the "
+        "paper's Algorithm 1",
     )
     r.add_argument(
         "--out", default=None, help="output folder (default runs/<object>-<strategy>-seed<N>)"

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from explorer.contact_model import FrictionCone, finger_torque
 from explorer.detector import ContactDetector, DetectorOptions
 from explorer.exceptions import InvalidInputError
 from explorer.metrics import Solid, map_metrics
@@ -51,6 +52,10 @@ class EpisodeConfig:
             and the simulator's penetration bound.
         span_threshold: contact-set extent classified as localized [m].
         contact_threshold_deg: deflection that means contact [deg].
+        friction_cone: largest finger-object friction coefficient assumed by the
+            single-contact test that narrows each new contact set by the direction
+            the joint bends (:mod:`explorer.contact_model`); None opens sets with
+            every candidate, as the paper's Algorithm 1.
     """
 
     object: Mapping[str, Any] = field(
@@ -67,8 +72,14 @@ class EpisodeConfig:
     margin: float | None = None
     span_threshold: float = 0.040
     contact_threshold_deg: float = 15.0
+    friction_cone: float | None = 1.0
 
     def __post_init__(self) -> None:
+        f = self.friction_cone
+        if f is not None and not (isinstance(f, int | float) and np.isfinite(f) and f >= 0):
+            raise InvalidInputError(
+                f"friction_cone must be a friction coefficient >= 0 or None, got {f!r}"
+            )
         if not (np.isfinite(self.budget) and self.budget > 0):
             raise InvalidInputError(
                 f"budget must be a positive number of seconds, got {self.budget!r}"
@@ -165,8 +176,16 @@ class EpisodeRuntime:
                 self.map,
                 links,
                 sensing,
-                SweeperOptions(margin=self.margin, span_threshold=cfg.span_threshold),
+                SweeperOptions(
+                    margin=self.margin,
+                    span_threshold=cfg.span_threshold,
+                    contact_model=(
+                        None if cfg.friction_cone is None else FrictionCone(cfg.friction_cone)
+                    ),
+                ),
             )
+            spec = world.spec
+            self._distal_shape_pose = spec.shape_poses[spec.DISTAL]
             threshold = np.deg2rad(cfg.contact_threshold_deg)
             self.detector = ContactDetector(
                 DetectorOptions(threshold=threshold, release=min(np.deg2rad(12.0), threshold))
@@ -192,7 +211,18 @@ class EpisodeRuntime:
         obs = self.world.step(command)
         poses = self.kinematics.link_poses(obs.q_arm, obs.finger_angles)
         contact = self.detector.update(obs.finger_angles, obs.t)
-        update = self.sweeper.update(poses, contact, obs.t)
+        torque = None
+        if contact and self.config.friction_cone is not None:
+            spec = self.world.spec
+            torque = finger_torque(
+                obs.finger_angles,
+                spec.stiffness,
+                poses[spec.DISTAL],
+                self._distal_shape_pose,
+                spec.distal_mass,
+                self.options.gravity,
+            )
+        update = self.sweeper.update(poses, contact, obs.t, torque)
         return Tick(obs, contact, update, self.world.path_done)
 
     def metrics(self) -> dict[str, Any]:

@@ -101,6 +101,7 @@ def episode_config(
     resolution: float,
     seed: int,
     noise: str,
+    friction_cone: float | None = EpisodeConfig.friction_cone,
 ) -> EpisodeConfig:
     """The episode of a parsed object spec; a cost (if any) goes to the strategy."""
     return EpisodeConfig(
@@ -111,7 +112,27 @@ def episode_config(
         resolution=resolution,
         seed=seed,
         noise=noise,
+        friction_cone=friction_cone,
     )
+
+
+def parse_friction(text: str) -> float | None:
+    """``--friction-cone``: a friction coefficient >= 0, or ``none`` (Algorithm 1 as published).
+
+    Raises:
+        InvalidInputError: neither.
+    """
+    if text.strip().lower() == "none":
+        return None
+    try:
+        mu = float(text)
+    except ValueError:
+        mu = math.nan
+    if not (math.isfinite(mu) and mu >= 0):
+        raise InvalidInputError(
+            f"--friction-cone takes a friction coefficient >= 0 or 'none', got {text!r}"
+        )
+    return mu
 
 
 def write_outputs(result: EpisodeResult, out: Path, figure: bool = True) -> dict[str, Path]:

@@ -23,12 +23,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from explorer.contact_model import FrictionCone, TorqueReading
 from explorer.contact_sets import ContactSet, SetStatus, freeze, span_within
 from explorer.exceptions import InvalidInputError
 from explorer.kernels_ref import candidate_box
 from explorer.link_voxels import LinkVoxelizer
 from explorer.voxel_map import State, VoxelMap
-from robots.poses import as_pose_fast
+from robots.poses import as_pose_fast, invert
 from robots.shapes import Shape
 
 
@@ -46,11 +47,17 @@ class SweeperOptions:
         reopen_distance: while contact persists, open a new set each time some
             corner of the sensing link's bounds has moved this far [m] since the
             last set opened; ``None`` opens sets only at contact onset.
+        contact_model: when given, and the update carries a
+            :class:`~explorer.contact_model.TorqueReading`, a new set keeps only
+            the candidates where a single contact within the friction cone could
+            have bent the joint the measured way (paper Fig. 6). ``None``: every
+            candidate, as in Algorithm 1.
     """
 
     margin: float = 0.0005
     span_threshold: float = 0.040
     reopen_distance: float | None = 0.002
+    contact_model: FrictionCone | None = None
 
     def __post_init__(self) -> None:
         for name in ("margin", "span_threshold"):
@@ -119,6 +126,10 @@ class Sweeper:
         self._in_contact = False
         self._last_open_corners: NDArray[np.float64] | None = None
         self.updates = 0
+        #: candidate voxels the contact model dropped, over all sets opened
+        self.candidates_dropped = 0
+        #: sets opened with every candidate because the model admitted none of them
+        self.model_fallbacks = 0
 
     # -- read access ----------------------------------------------------------------
     @property
@@ -141,6 +152,8 @@ class Sweeper:
         for s in self._sets:
             by[s.status] += 1
         return {
+            "contact_candidates_dropped": self.candidates_dropped,
+            "contact_model_fallbacks": self.model_fallbacks,
             "contacts_detected": len(self._sets),
             "false_contacts": by[SetStatus.FALSE],
             "contact_sets_localized": by[SetStatus.LOCALIZED],
@@ -150,9 +163,16 @@ class Sweeper:
 
     # -- the algorithm ------------------------------------------------------------------
     def update(
-        self, poses: Mapping[str, ArrayLike], in_contact: bool, t: float = 0.0
+        self,
+        poses: Mapping[str, ArrayLike],
+        in_contact: bool,
+        t: float = 0.0,
+        torque: TorqueReading | None = None,
     ) -> UpdateResult:
         """Apply one instant: link world poses (4x4 each) and the contact flag.
+
+        ``torque`` is the measured contact torque, in the shape frame of the
+        first sensing link; it is used only with ``options.contact_model``.
 
         Raises:
             InvalidInputError: a link's pose is missing.
@@ -176,7 +196,7 @@ class Sweeper:
             falsified = self._narrow(swept, t)
         opened = None
         if in_contact and self._should_open(checked):
-            opened = self._open(checked, t)
+            opened = self._open(checked, t, torque)
         self._in_contact = bool(in_contact)
         localized = self._classify(t)
         return UpdateResult(emptied, opened, tuple(localized), tuple(falsified))
@@ -236,9 +256,17 @@ class Sweeper:
         moved = np.linalg.norm(self._corners(poses) - self._last_open_corners, axis=1).max()
         return bool(moved >= r)
 
-    def _open(self, poses: Mapping[str, NDArray[np.float64]], t: float) -> int | None:
+    def _open(
+        self,
+        poses: Mapping[str, NDArray[np.float64]],
+        t: float,
+        torque: TorqueReading | None = None,
+    ) -> int | None:
         grid = self.map.grid
         keys = []
+        admitted = []
+        model = self.options.contact_model if torque is not None else None
+        T0 = poses[self._sensing[0]]
         for name in self._sensing:
             link = self._links[name]
             T = poses[name]
@@ -251,9 +279,25 @@ class Sweeper:
                 continue
             R = np.ascontiguousarray(T[:3, :3])
             p = np.ascontiguousarray(T[:3, 3])
-            keys.append(grid.linear(ijk[link.touches(R, p, grid.centers(ijk))]))
+            centers = grid.centers(ijk)
+            touching = link.touches(R, p, centers)
+            keys.append(grid.linear(ijk[touching]))
+            if model is not None and torque is not None:
+                local = link.local_coordinates(R, p, centers[touching])
+                to_reading = None if name == self._sensing[0] else invert(T0) @ T
+                ok = model.admits_voxels(
+                    link.shape, local, grid.resolution, link.margin, torque, to_reading
+                )
+                admitted.append(keys[-1][ok])
         self._last_open_corners = self._corners(poses)
         voxels = np.unique(np.concatenate(keys)) if keys else np.empty(0, np.int64)
+        if model is not None and len(voxels):
+            kept = np.unique(np.concatenate(admitted))
+            if len(kept):
+                self.candidates_dropped += len(voxels) - len(kept)
+                voxels = kept
+            else:  # the single-contact model explains none: keep them all (sound)
+                self.model_fallbacks += 1
         if len(voxels) == 0:
             # Every candidate is already known Empty: the contact contradicts the map
             # (a false reading); record it as a set that is false from the start.

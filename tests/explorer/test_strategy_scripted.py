@@ -60,18 +60,20 @@ def test_safe_sound_and_localizes(name: str) -> None:
     assert m["coverage"] is not None and m["coverage"] > 0.0
 
 
-#: Measured at budget 60 s, seed 0, noise none (contact_error_max_mm): a localized set
-#: whose free voxels the post-contact face sweeps did not all reach (sets opened by
-#: later re-opens of the same contact, and contacts made during a sweep, are not
-#: swept in turn).
-_ERROR_GAP = {"box": 27.0, "cylinder": 26.0, "sphere": 22.3, "l_block": 28.8}
+#: Measured at budget 60 s, seed 0, noise none (contact_error_max_mm), with the
+#: friction-cone test on (``EpisodeConfig.friction_cone`` = 1.0): these objects are
+#: touched at the finger's tip corner, and a contact there has a twin on the tip face
+#: that explains the same deflection through friction. The tip face's far voxels (up
+#: to 20 mm from the object) stay in the localized sets, because nothing the strategy
+#: does sweeps the space beyond the tip.
+_ERROR_GAP = {"sphere": 22.3, "l_block": 23.3}
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", [
     pytest.param(n, marks=pytest.mark.xfail(
         strict=True, reason=f"known gap: contact error max {_ERROR_GAP[n]} mm measured; "
-        "some localized sets keep free voxels the face sweeps missed"))
+        "tip-face voxels of tip contacts stay in localized sets"))
     if n in _ERROR_GAP else n
     for n in sorted(OBJECTS)
 ])

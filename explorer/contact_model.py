@@ -1,0 +1,218 @@
+"""Where on the sensing link a contact can be, given which way the joint bends.
+
+Algorithm 1 puts every non-Empty voxel on the sensing link's surface into a new
+contact set. A two-axis compliant joint measures more than "contact": the
+direction of the deflection is the direction of the contact's torque about the
+joint. The paper (section V-B, Fig. 6) names the criterion that uses it: *a
+single contact does not exert forces outside the friction cone*. A surface
+point ``x`` with outward normal ``n`` can only have produced the measured
+torque if some force ``F`` in the friction cone about ``-n`` gives a torque
+``(x - pivot) x F`` whose components on the joint axes point the measured way.
+
+:class:`FrictionCone` applies that test to the candidate voxels of a set. It
+assumes one contact (or several on the same side), Coulomb friction of at most
+``friction`` and a direction error of at most ``tolerance_deg``; under those
+assumptions the true contact always stays in the set, so the set's claim ("some
+voxel here is occupied") still holds. It never empties a voxel, so it cannot
+cost soundness: the voxels it drops keep their state.
+
+:func:`finger_torque` turns the measured deflections of a
+:class:`robots.finger.FingerSpec` joint into the :class:`TorqueReading` the test
+needs (spring torque minus the distal link's own weight).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from explorer.exceptions import InvalidInputError
+from robots.shapes import Shape
+
+
+@dataclass(frozen=True, eq=False)
+class TorqueReading:
+    """The contact torque about a compliant joint, in the sensing link's shape frame.
+
+    Attributes:
+        pivot: the joint's centre (3,) [m].
+        axes: unit joint axes (k, 3); the joint measures the torque along each.
+        torque: measured contact torque along each axis (k,) [N m].
+    """
+
+    pivot: NDArray[np.float64]
+    axes: NDArray[np.float64]
+    torque: NDArray[np.float64]
+
+    @property
+    def magnitude(self) -> float:
+        """Norm of the measured torque components [N m]."""
+        return float(np.linalg.norm(self.torque))
+
+
+@dataclass(frozen=True)
+class FrictionCone:
+    """The single-contact friction-cone test on contact candidates.
+
+    Attributes:
+        friction: largest Coulomb friction coefficient assumed between finger and
+            object [-]. Larger keeps more candidates (1.0 covers rubber on wood).
+        tolerance_deg: largest error [deg] of the measured torque direction (sensor
+            noise, damping while moving, model error).
+        rays: edges of the polygon that stands in for the cone (it circumscribes it).
+    """
+
+    friction: float = 1.0
+    tolerance_deg: float = 15.0
+    rays: int = 16
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.friction) and self.friction >= 0.0):
+            raise InvalidInputError(f"friction must be >= 0, got {self.friction!r}")
+        if not (np.isfinite(self.tolerance_deg) and 0.0 <= self.tolerance_deg < 90.0):
+            raise InvalidInputError(
+                f"tolerance_deg must be in [0, 90) degrees, got {self.tolerance_deg!r}"
+            )
+        if self.rays < 3:
+            raise InvalidInputError(f"rays must be >= 3, got {self.rays!r}")
+
+    # -- the test on surface points -------------------------------------------
+    def admits(
+        self, points: ArrayLike, normals: ArrayLike, reading: TorqueReading
+    ) -> NDArray[np.bool_]:
+        """True where a force in the friction cone at the point explains ``reading``.
+
+        Args:
+            points: surface points (n, 3) [m], in the frame of ``reading``.
+            normals: outward unit normals of the link there (n, 3).
+            reading: the measured torque.
+        """
+        x = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        n = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+        tau = np.asarray(reading.torque, dtype=np.float64)
+        norm = float(np.linalg.norm(tau))
+        if len(x) == 0 or norm <= 0.0 or tau.shape != (2,):
+            # no direction measured (or not a two-axis joint): nothing to exclude
+            return np.ones(len(x), dtype=bool)
+        u = tau / norm
+        forces = self._cone_rays(n)  # (n, rays, 3); ray 0 is the normal force
+        r = x - reading.pivot
+        moments = np.cross(r[:, None, :], forces)  # (n, rays, 3)
+        t2 = moments @ np.asarray(reading.axes, dtype=np.float64).T  # (n, rays, 2)
+        # angle of each image ray from the measured direction
+        along = t2 @ u
+        across = t2[..., 1] * u[0] - t2[..., 0] * u[1]
+        length = np.hypot(along, across)
+        scale = np.linalg.norm(r, axis=1)
+        degenerate = length.max(axis=1) <= 1e-9 * np.maximum(scale, 1e-9)
+        cos_tol = math.cos(math.radians(self.tolerance_deg))
+        near_ray = np.any(along >= cos_tol * length, axis=1) & ~degenerate
+        # inside the image cone: some boundary edge crosses the ray along u
+        a0, c0 = along[:, 1:], across[:, 1:]
+        a1, c1 = np.roll(a0, -1, axis=1), np.roll(c0, -1, axis=1)
+        crosses = (c0 <= 0.0) != (c1 <= 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = c0 / (c0 - c1)
+            hit_along = a0 + s * (a1 - a0)
+        inside = np.any(crosses & (hit_along > 0.0), axis=1)
+        return near_ray | inside | degenerate
+
+    def _cone_rays(self, n: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Force directions: the inward normal, then the circumscribing polygon's corners."""
+        k = self.rays
+        # an orthonormal tangent basis per normal
+        helper = np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+        t1 = np.cross(n, helper)
+        t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+        t2 = np.cross(n, t1)
+        mu = self.friction / math.cos(math.pi / k)  # polygon circumscribes the cone
+        ang = 2.0 * math.pi * np.arange(k) / k
+        c, s = np.cos(ang)[None, :, None], np.sin(ang)[None, :, None]
+        tang = c * t1[:, None, :] + s * t2[:, None, :]
+        corners = -n[:, None, :] + mu * tang
+        return np.concatenate([-n[:, None, :], corners], axis=1)
+
+    # -- the test on voxels ----------------------------------------------------
+    def admits_voxels(
+        self,
+        shape: Shape,
+        local_centers: ArrayLike,
+        resolution: float,
+        margin: float,
+        reading: TorqueReading,
+        to_reading: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.bool_]:
+        """True for voxels (centres in the link's shape frame) that may hold the contact.
+
+        ``to_reading`` (4x4) maps the link's shape frame into the frame of
+        ``reading`` when they differ (another link beyond the same joint).
+
+        A voxel is kept when any of nine sample points (its centre and its corners,
+        pushed out by the margin), projected to the nearest point of the link's
+        surface, passes :meth:`admits`. Near an edge or a corner the samples fall
+        on the different faces, so each face's cone is tried.
+        """
+        c = np.asarray(local_centers, dtype=np.float64).reshape(-1, 3)
+        if len(c) == 0:
+            return np.zeros(0, dtype=bool)
+        h = 0.5 * float(resolution) + float(margin)
+        offsets = np.array(
+            [[0.0, 0.0, 0.0]] + [[sx, sy, sz] for sx in (-h, h) for sy in (-h, h) for sz in (-h, h)]
+        )
+        samples = (c[:, None, :] + offsets[None, :, :]).reshape(-1, 3)
+        sd = shape.signed_distance(samples)
+        nrm = shape.normals(samples)
+        surface = samples - sd[:, None] * nrm
+        if to_reading is not None:
+            T = np.asarray(to_reading, dtype=np.float64)
+            surface = surface @ T[:3, :3].T + T[:3, 3]
+            nrm = nrm @ T[:3, :3].T
+        ok = self.admits(surface, nrm, reading).reshape(len(c), len(offsets))
+        return np.asarray(ok.any(axis=1))
+
+
+def finger_torque(
+    finger_angles: ArrayLike,
+    stiffness: float,
+    distal_pose: NDArray[np.float64],
+    shape_pose: NDArray[np.float64],
+    distal_mass: float = 0.0,
+    gravity: float = 9.81,
+) -> TorqueReading:
+    """The contact torque a deflected two-axis finger joint measures.
+
+    The joint turns the distal link by ``Rx(a) Ry(b)`` relative to the proximal
+    one, so in the distal link frame the axes are ``Ry(-b) x`` and ``y``. In
+    static balance the spring torque ``K (a, b)`` equals the contact torque plus
+    the distal link's weight (centred on its shape frame), which is subtracted.
+
+    Args:
+        finger_angles: measured deflections ``(a, b)`` [rad].
+        stiffness: torsional stiffness of each axis [N m/rad].
+        distal_pose: world pose (4x4) of the distal link's shape frame.
+        shape_pose: pose (4x4) of the distal shape frame in the distal link frame
+            (whose origin is the joint).
+        distal_mass: mass [kg] of the distal link.
+        gravity: gravitational acceleration [m/s^2], along world -z.
+
+    Returns:
+        The reading in the distal shape frame.
+    """
+    a, b = (float(v) for v in np.asarray(finger_angles, dtype=np.float64).reshape(2))
+    S = np.asarray(shape_pose, dtype=np.float64)
+    Rs, ps = S[:3, :3], S[:3, 3]
+    # joint axes and pivot in the distal link frame, then in the shape frame
+    axes_link = np.array([[math.cos(b), 0.0, math.sin(b)], [0.0, 1.0, 0.0]])
+    axes = axes_link @ Rs  # rows: Rs^T @ axis
+    pivot = Rs.T @ (-ps)
+    torque = float(stiffness) * np.array([a, b])
+    if distal_mass > 0.0:
+        R = np.asarray(distal_pose, dtype=np.float64)[:3, :3]
+        weight = R.T @ np.array([0.0, 0.0, -float(distal_mass) * float(gravity)])
+        tau_g = np.cross(-pivot, weight)  # weight acts at the shape frame's origin
+        torque = torque - axes @ tau_g
+    return TorqueReading(pivot=pivot, axes=axes, torque=torque)
+
