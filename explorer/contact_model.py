@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -85,11 +86,30 @@ class FrictionCone:
     ) -> NDArray[np.bool_]:
         """True where a force in the friction cone at the point explains ``reading``.
 
+        Compiled; :meth:`admits_reference` is its numpy twin.
+
         Args:
             points: surface points (n, 3) [m], in the frame of ``reading``.
             normals: outward unit normals of the link there (n, 3).
             reading: the measured torque.
         """
+        x = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+        n = np.ascontiguousarray(np.asarray(normals, dtype=np.float64).reshape(-1, 3))
+        tau = np.asarray(reading.torque, dtype=np.float64)
+        norm = float(np.linalg.norm(tau))
+        if len(x) == 0 or norm <= 0.0 or tau.shape != (2,):
+            return np.ones(len(x), dtype=bool)
+        return _admits(
+            x, n, np.asarray(reading.pivot, dtype=np.float64),
+            np.ascontiguousarray(reading.axes, dtype=np.float64), tau / norm,
+            self.friction / math.cos(math.pi / self.rays), self.rays,
+            math.cos(math.radians(self.tolerance_deg)),
+        )  # fmt: skip
+
+    def admits_reference(
+        self, points: ArrayLike, normals: ArrayLike, reading: TorqueReading
+    ) -> NDArray[np.bool_]:
+        """Numpy twin of :meth:`admits` (same arithmetic, vectorised over points and rays)."""
         x = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         n = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
         tau = np.asarray(reading.torque, dtype=np.float64)
@@ -172,6 +192,62 @@ class FrictionCone:
             nrm = nrm @ T[:3, :3].T
         ok = self.admits(surface, nrm, reading).reshape(len(c), len(offsets))
         return np.asarray(ok.any(axis=1))
+
+
+@nb.njit(cache=True)
+def _admits(x, n, pivot, axes, u, mu, k, cos_tol):  # pragma: no cover - compiled
+    out = np.zeros(x.shape[0], dtype=np.bool_)
+    along = np.empty(k + 1)
+    across = np.empty(k + 1)
+    for i in range(x.shape[0]):
+        nx, ny, nz = n[i, 0], n[i, 1], n[i, 2]
+        # tangent basis, as the reference builds it
+        if abs(nx) < 0.9:
+            hx, hy, hz = 1.0, 0.0, 0.0
+        else:
+            hx, hy, hz = 0.0, 1.0, 0.0
+        ax, ay, az = ny * hz - nz * hy, nz * hx - nx * hz, nx * hy - ny * hx
+        m = math.sqrt(ax * ax + ay * ay + az * az)
+        ax, ay, az = ax / m, ay / m, az / m
+        bx, by, bz = ny * az - nz * ay, nz * ax - nx * az, nx * ay - ny * ax
+        rx, ry, rz = x[i, 0] - pivot[0], x[i, 1] - pivot[1], x[i, 2] - pivot[2]
+        longest = 0.0
+        near = False
+        for j in range(k + 1):
+            fx, fy, fz = -nx, -ny, -nz
+            if j > 0:
+                ang = 2.0 * math.pi * (j - 1) / k
+                c, s = math.cos(ang), math.sin(ang)
+                fx += mu * (c * ax + s * bx)
+                fy += mu * (c * ay + s * by)
+                fz += mu * (c * az + s * bz)
+            mx, my, mz = ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx
+            t0 = mx * axes[0, 0] + my * axes[0, 1] + mz * axes[0, 2]
+            t1 = mx * axes[1, 0] + my * axes[1, 1] + mz * axes[1, 2]
+            a = t0 * u[0] + t1 * u[1]
+            b = t1 * u[0] - t0 * u[1]
+            along[j] = a
+            across[j] = b
+            length = math.hypot(a, b)
+            longest = max(longest, length)
+            if a >= cos_tol * length:
+                near = True
+        scale = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if longest <= 1e-9 * max(scale, 1e-9):
+            out[i] = True
+            continue
+        if near:
+            out[i] = True
+            continue
+        for j in range(1, k + 1):
+            j1 = j + 1 if j < k else 1
+            c0, c1 = across[j], across[j1]
+            if (c0 <= 0.0) != (c1 <= 0.0):
+                s = c0 / (c0 - c1)
+                if along[j] + s * (along[j1] - along[j]) > 0.0:
+                    out[i] = True
+                    break
+    return out
 
 
 def finger_torque(

@@ -21,11 +21,12 @@ to estimate its rate and acceleration, and applies:
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from explorer.exceptions import InvalidInputError
 
@@ -103,6 +104,7 @@ class ContactDetector:
         self.rate = 0.0
         self.acceleration = 0.0
         self.snapbacks = 0
+        self._fits: dict[tuple[int, ...], tuple[tuple[float, ...], tuple[float, ...]]] = {}
 
     def update(self, finger_angles: ArrayLike, t: float) -> bool:
         """Feed one sample (angles [rad] at time ``t`` [s]); returns the contact flag.
@@ -110,12 +112,21 @@ class ContactDetector:
         A sample whose time does not increase, or whose angles are not finite (a
         dropout), is ignored and the previous flag returned.
         """
-        angles = np.asarray(finger_angles, dtype=np.float64).reshape(-1)
-        if not np.all(np.isfinite(angles)) or not np.isfinite(t):
+        if type(finger_angles) is np.ndarray and finger_angles.shape == (2,):
+            a, b = finger_angles.tolist()  # fast path: one call per control tick
+        else:
+            flat = np.asarray(finger_angles, dtype=np.float64).reshape(-1)
+            if flat.shape != (2,):
+                raise InvalidInputError(
+                    f"finger_angles must hold 2 angles [rad], got shape {flat.shape}"
+                )
+            a, b = flat.tolist()
+        if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(t)):
             return self.in_contact
         if self._t and t <= self._t[-1]:
             return self.in_contact
-        m = deflection_magnitude(angles)
+        ca, cb = math.cos(a), math.cos(b)
+        m = math.acos(min(1.0, max(-1.0, 0.5 * (ca + cb + ca * cb - 1.0))))
         self._t.append(float(t))
         self._m.append(m)
         self.magnitude = m
@@ -143,8 +154,28 @@ class ContactDetector:
             self.rate = 0.0
             self.acceleration = 0.0
             return
-        t = np.asarray(self._t) - self._t[-1]
-        A = np.stack([np.ones(n), t, 0.5 * t * t], axis=1)
-        coef, *_ = np.linalg.lstsq(A, np.asarray(self._m), rcond=None)
-        self.rate = float(coef[1])
-        self.acceleration = float(coef[2])
+        last = self._t[-1]
+        key = tuple(round((ti - last) * 1e9) for ti in self._t)  # sample offsets [ns]
+        rows = self._fits.get(key)
+        if rows is None:
+            # rate and acceleration rows of the least-squares fit's pseudo-inverse
+            # (samples come at a fixed rate, so a handful of keys cover a run)
+            rows = fit_rows(np.asarray(self._t) - last)
+            if len(self._fits) > 256:
+                self._fits.clear()
+            self._fits[key] = rows
+        m = self._m
+        r, a = rows
+        self.rate = sum(ri * mi for ri, mi in zip(r, m, strict=True))
+        self.acceleration = sum(ai * mi for ai, mi in zip(a, m, strict=True))
+
+
+def fit_rows(t: NDArray[np.float64]) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Weights giving rate and acceleration from samples at times ``t`` (0 = newest).
+
+    Rows 1 and 2 of the pseudo-inverse of ``[1, t, t^2 / 2]``: the least-squares
+    quadratic's derivatives at the newest sample are ``rows @ magnitudes``.
+    """
+    A = np.stack([np.ones(len(t)), t, 0.5 * t * t], axis=1)
+    P = np.linalg.pinv(A)
+    return tuple(P[1].tolist()), tuple(P[2].tolist())

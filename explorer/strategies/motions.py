@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
@@ -100,7 +101,47 @@ class Clearance:
         return bool(self.distal_corners(T)[:, 2].min() >= self.table_z + height)
 
 
+@nb.njit(cache=True)
+def _obb_overlaps_aabb(c, R, h, cb, hb):  # pragma: no cover - compiled
+    t0, t1, t2 = c[0] - cb[0], c[1] - cb[1], c[2] - cb[2]
+    t = (t0, t1, t2)
+    A = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            A[i, j] = abs(R[i, j]) + 1e-12
+    for i in range(3):  # world axes
+        if abs(t[i]) > hb[i] + A[i, 0] * h[0] + A[i, 1] * h[1] + A[i, 2] * h[2]:
+            return False
+    for j in range(3):  # the box's axes
+        tr = t0 * R[0, j] + t1 * R[1, j] + t2 * R[2, j]
+        if abs(tr) > hb[0] * A[0, j] + hb[1] * A[1, j] + hb[2] * A[2, j] + h[j]:
+            return False
+    for i in range(3):  # cross products of world axis i and box axis j
+        for j in range(3):
+            i1, i2 = (i + 1) % 3, (i + 2) % 3
+            j1, j2 = (j + 1) % 3, (j + 2) % 3
+            ra = hb[i1] * A[i2, j] + hb[i2] * A[i1, j]
+            rb = h[j1] * A[i, j2] + h[j2] * A[i, j1]
+            if abs(t[i2] * R[i1, j] - t[i1] * R[i2, j]) > ra + rb:
+                return False
+    return True
+
+
 def obb_overlaps_aabb(
+    c: NDArray[np.float64], R: NDArray[np.float64], h: NDArray[np.float64],
+    cb: NDArray[np.float64], hb: NDArray[np.float64],
+) -> bool:
+    """Whether an oriented box meets an axis-aligned one (separating-axis test).
+
+    Compiled; :func:`obb_overlaps_aabb_reference` is its numpy twin.
+    """
+    return bool(_obb_overlaps_aabb(
+        np.asarray(c, dtype=np.float64), np.asarray(R, dtype=np.float64),
+        np.asarray(h, dtype=np.float64), np.asarray(cb, dtype=np.float64),
+        np.asarray(hb, dtype=np.float64)))  # fmt: skip
+
+
+def obb_overlaps_aabb_reference(
     c: NDArray[np.float64], R: NDArray[np.float64], h: NDArray[np.float64],
     cb: NDArray[np.float64], hb: NDArray[np.float64],
 ) -> bool:

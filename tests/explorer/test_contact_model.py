@@ -98,6 +98,20 @@ def test_agrees_with_a_brute_force_search_of_the_cone() -> None:
             assert not got, (x, n, u, outer)  # and admits no more than its polygon
 
 
+def test_the_compiled_test_agrees_with_its_numpy_twin() -> None:
+    rng = np.random.default_rng(11)
+    for mu, tol in [(0.0, 5.0), (0.4, 10.0), (1.0, 15.0), (2.0, 30.0)]:
+        cone = FrictionCone(friction=mu, tolerance_deg=tol)
+        x = rng.uniform(-0.04, 0.04, (3000, 3))
+        n = rng.normal(size=(3000, 3))
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        n[:500] = np.eye(3)[rng.integers(0, 3, 500)] * rng.choice([-1, 1], (500, 1))
+        r = reading(tuple(rng.normal(size=2)))
+        fast, ref = cone.admits(x, n, r), cone.admits_reference(x, n, r)
+        assert np.array_equal(fast, ref)
+        assert 0 < fast.sum() < len(fast)
+
+
 def test_voxels_near_an_edge_try_both_faces() -> None:
     cone = FrictionCone(friction=0.3, tolerance_deg=10.0)
     # voxel centred just outside the -y/+x edge, mid-length: the -y face explains

@@ -77,3 +77,27 @@ def test_bad_options_and_inputs():
         DetectorOptions(threshold=float("nan"))
     with pytest.raises(InvalidInputError, match="2 angles"):
         deflection_magnitude([0.1, 0.2, 0.3])
+
+
+def test_cached_fit_agrees_with_least_squares_on_irregular_samples():
+    """The detector's rate and acceleration equal a plain lstsq quadratic fit."""
+    import numpy as np
+
+    from explorer.detector import ContactDetector, deflection_magnitude
+
+    rng = np.random.default_rng(5)
+    det = ContactDetector()
+    t, times, mags = 0.0, [], []
+    for step in range(400):
+        t += 1 / 240 if step % 7 else rng.uniform(0.5, 2.0) / 240  # some jitter
+        angles = [0.2 * np.sin(3 * t) + rng.normal(0, 0.01), 0.1 * np.cos(2 * t)]
+        det.update(angles, t)
+        times.append(t)
+        mags.append(deflection_magnitude(angles))
+        tw = np.asarray(times[-det.options.window :]) - t
+        if len(tw) < 3:
+            continue
+        A = np.stack([np.ones(len(tw)), tw, 0.5 * tw * tw], axis=1)
+        coef, *_ = np.linalg.lstsq(A, np.asarray(mags[-det.options.window :]), rcond=None)
+        assert abs(det.rate - coef[1]) <= 1e-6 * max(1.0, abs(coef[1]))
+        assert abs(det.acceleration - coef[2]) <= 1e-6 * max(1.0, abs(coef[2]))

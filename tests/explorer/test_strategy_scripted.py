@@ -14,7 +14,7 @@ import pytest
 
 from explorer.episode import EpisodeConfig, EpisodeResult, run_episode
 from explorer.strategies import make_strategy
-from explorer.strategies.motions import obb_overlaps_aabb
+from explorer.strategies.motions import obb_overlaps_aabb, obb_overlaps_aabb_reference
 from explorer.strategies.scripted import ScriptedStrategy
 from robots.poses import random_rotation
 
@@ -48,6 +48,19 @@ def test_obb_test_is_conservative() -> None:
         pts = rng.uniform(-1.0, 1.0, (2000, 3)) * h @ R.T + c
         if np.any(np.all(np.abs(pts) <= hb, axis=1)):
             assert obb_overlaps_aabb(c, R, h, np.zeros(3), hb)
+
+
+def test_compiled_obb_test_agrees_with_its_numpy_twin() -> None:
+    rng = np.random.default_rng(4)
+    hits = 0
+    for _ in range(3000):
+        R = random_rotation(rng) if rng.uniform() < 0.8 else np.eye(3)
+        c, h = rng.uniform(-0.15, 0.15, 3), rng.uniform(0.005, 0.08, 3)
+        cb, hb = rng.uniform(-0.05, 0.05, 3), rng.uniform(0.01, 0.08, 3)
+        fast = obb_overlaps_aabb(c, R, h, cb, hb)
+        assert fast == obb_overlaps_aabb_reference(c, R, h, cb, hb)
+        hits += fast
+    assert 300 < hits < 2700  # both outcomes are exercised
 
 
 @pytest.mark.slow
