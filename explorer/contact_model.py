@@ -31,7 +31,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from explorer.exceptions import InvalidInputError
-from robots.shapes import Shape
+from robots.shapes import Box, Shape
+
+_SQRT3_2 = 0.8660254037844386
+#: Normals tried strictly between the two faces' at an edge of a box link
+#: (every 3 degrees).
+EDGE_NORMALS = 29
+#: Steps of the grid of normals over a box corner's octant (about 6 degrees apart).
+CORNER_STEPS = 16
 
 
 @dataclass(frozen=True, eq=False)
@@ -42,11 +49,19 @@ class TorqueReading:
         pivot: the joint's centre (3,) [m].
         axes: unit joint axes (k, 3); the joint measures the torque along each.
         torque: measured contact torque along each axis (k,) [N m].
+        earlier: optional pose (4x4) of the link a short while ago, expressed in
+            its present shape frame, over a stretch in which the contact held
+            throughout; enables the motion criterion (see :class:`FrictionCone`).
+        motion_tolerance: how far [m] a point's measured motion along the link's
+            normal may differ from zero and still be the contact (pose error of
+            both readings plus the change of the simulator's penetration).
     """
 
     pivot: NDArray[np.float64]
     axes: NDArray[np.float64]
     torque: NDArray[np.float64]
+    earlier: NDArray[np.float64] | None = None
+    motion_tolerance: float = 0.0
 
     @property
     def magnitude(self) -> float:
@@ -56,7 +71,15 @@ class TorqueReading:
 
 @dataclass(frozen=True)
 class FrictionCone:
-    """The single-contact friction-cone test on contact candidates.
+    """The single-contact tests of the paper's Fig. 6 on contact candidates.
+
+    Force: the measured torque must come from a force inside the friction cone
+    (:meth:`admits`). Motion, when the reading carries an ``earlier`` pose: a
+    static rigid object does not let the finger's surface move along its normal
+    at the contact (``N . V = 0``), so a point whose measured displacement along
+    the normal over that stretch exceeds ``motion_tolerance`` is not the contact.
+    The motion test is what tells a contact on the side of the tip from one on
+    the tip face when the finger moves partly along its axis.
 
     Attributes:
         friction: largest Coulomb friction coefficient assumed between finger and
@@ -178,6 +201,8 @@ class FrictionCone:
         c = np.asarray(local_centers, dtype=np.float64).reshape(-1, 3)
         if len(c) == 0:
             return np.zeros(0, dtype=bool)
+        if isinstance(shape, Box):
+            return self._admits_box_voxels(shape, c, resolution, margin, reading, to_reading)
         h = 0.5 * float(resolution) + float(margin)
         offsets = np.array(
             [[0.0, 0.0, 0.0]] + [[sx, sy, sz] for sx in (-h, h) for sy in (-h, h) for sz in (-h, h)]
@@ -190,8 +215,85 @@ class FrictionCone:
             T = np.asarray(to_reading, dtype=np.float64)
             surface = surface @ T[:3, :3].T + T[:3, 3]
             nrm = nrm @ T[:3, :3].T
-        ok = self.admits(surface, nrm, reading).reshape(len(c), len(offsets))
-        return np.asarray(ok.any(axis=1))
+        ok = self.admits(surface, nrm, reading)
+        if reading.earlier is not None:
+            ok &= steady(surface, nrm, reading.earlier, reading.motion_tolerance)
+        return np.asarray(ok.reshape(len(c), len(offsets)).any(axis=1))
+
+    def _admits_box_voxels(
+        self,
+        shape: Box,
+        c: NDArray[np.float64],
+        resolution: float,
+        margin: float,
+        reading: TorqueReading,
+        to_reading: NDArray[np.float64] | None,
+    ) -> NDArray[np.bool_]:
+        """:meth:`admits_voxels` for a box, with the normal cones of its edges and corners.
+
+        A voxel may hold a contact on every face whose shell it touches. Where it
+        touches two faces (an edge) the contact normal may be any direction between
+        theirs, and three (a corner) any direction between the three. The normals
+        tried are the faces', :data:`EDGE_NORMALS` between each pair and a grid over
+        a corner's octant; the voxel is kept when one of them passes both the force
+        test and (with an earlier pose) the motion test.
+        """
+        half = shape.half_extents
+        reach = float(margin) + float(resolution) * _SQRT3_2
+        near = np.abs(c) >= half - reach  # (n, 3): the voxel touches a face of that axis
+        sign = np.where(c >= 0.0, 1.0, -1.0)
+        point = np.clip(c, -half, half)
+        point = np.where(near, sign * half, point)  # nearest point of the faces it touches
+        n_near = near.sum(axis=1)
+        idx_list, nrm_list = [], []
+        eye = np.eye(3)
+        for k in range(3):  # faces
+            v = np.flatnonzero(near[:, k])
+            idx_list.append(v)
+            nrm_list.append(sign[v, k, None] * eye[k])
+        for k, j in ((0, 1), (0, 2), (1, 2)):  # edges: the arc between the two normals
+            v = np.flatnonzero(near[:, k] & near[:, j])
+            if len(v) == 0:
+                continue
+            for t in np.linspace(0.0, 1.0, EDGE_NORMALS + 2)[1:-1]:
+                nv = np.zeros((len(v), 3))
+                nv[:, k] = sign[v, k] * math.cos(0.5 * math.pi * t)
+                nv[:, j] = sign[v, j] * math.sin(0.5 * math.pi * t)
+                idx_list.append(v)
+                nrm_list.append(nv)
+        v = np.flatnonzero(n_near == 3)  # corners: a grid over the octant of normals
+        if len(v):
+            m = CORNER_STEPS
+            for a in range(1, m):
+                for b in range(1, m - a):
+                    w = np.array([a, b, m - a - b], dtype=np.float64)
+                    idx_list.append(v)
+                    nrm_list.append(sign[v] * (w / np.linalg.norm(w)))
+        idx = np.concatenate(idx_list)
+        nrm = np.concatenate(nrm_list)
+        pts = point[idx]
+        if to_reading is not None:
+            T = np.asarray(to_reading, dtype=np.float64)
+            pts = pts @ T[:3, :3].T + T[:3, 3]
+            nrm = nrm @ T[:3, :3].T
+        ok = self.admits(pts, nrm, reading)
+        if reading.earlier is not None:
+            # the same normal must also see no motion: |D . n| within the tolerance,
+            # widened at edges and corners by what the spacing of the sampled
+            # normals can miss
+            M = np.asarray(reading.earlier, dtype=np.float64)
+            moved = pts - (pts @ M[:3, :3].T + M[:3, 3])
+            dn = np.abs(np.einsum("ij,ij->i", moved, nrm))
+            # half the angle between neighbouring sampled normals (on an octant grid
+            # of m steps the farthest normal from the grid is under 0.75 x 90/m deg)
+            edge_gap = 0.25 * math.pi / (EDGE_NORMALS + 1)
+            corner_gap = 0.75 * 0.5 * math.pi / CORNER_STEPS
+            gap = np.where(n_near[idx] == 3, corner_gap, edge_gap)
+            slack = np.where(n_near[idx] >= 2, np.linalg.norm(moved, axis=1) * np.sin(gap), 0.0)
+            ok &= dn <= reading.motion_tolerance + slack
+        out = np.zeros(len(c), dtype=bool)
+        out[idx[ok]] = True
+        return out
 
 
 @nb.njit(cache=True)
@@ -248,6 +350,24 @@ def _admits(x, n, pivot, axes, u, mu, k, cos_tol):  # pragma: no cover - compile
                     out[i] = True
                     break
     return out
+
+
+def steady(
+    points: ArrayLike, normals: ArrayLike, earlier: NDArray[np.float64], tolerance: float
+) -> NDArray[np.bool_]:
+    """True where a surface point's displacement along its normal is within ``tolerance``.
+
+    Args:
+        points: surface points (n, 3) [m] in the link's present frame.
+        normals: outward unit normals there (n, 3).
+        earlier: the link's earlier pose (4x4) in its present frame.
+        tolerance: [m].
+    """
+    x = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    n = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+    M = np.asarray(earlier, dtype=np.float64)
+    moved = x - (x @ M[:3, :3].T + M[:3, 3])
+    return np.asarray(np.abs(np.einsum("ij,ij->i", moved, n)) <= tolerance)
 
 
 def finger_torque(

@@ -8,8 +8,9 @@ pybullet's contacts) is read only after the loop, for the metrics.
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -24,12 +25,19 @@ from explorer.strategies.base import DONE, StrategyContext, Tick
 from explorer.sweeper import Sweeper, SweeperOptions
 from explorer.voxel_map import VoxelMap
 from robots.kinematics import FingerArmKinematics
+from robots.poses import invert
 from sim.noise import NoiseModel, worst_case_link_error
 from sim.world import World, WorldOptions
 
 #: How far [m] pybullet lets a finger link sink into an object in contact, at most,
 #: within the finger's joint limits (measured: 0.06 mm; see sim's tests).
 PENETRATION_BOUND = 0.0002
+#: Stretch [s] over which a held contact's motion is checked (the motion test of
+#: :mod:`explorer.contact_model`): short enough that a sliding contact's point of
+#: the finger moves little along the surface's curve, long enough to see motion.
+STEADY_WINDOW = 0.05
+#: Numerical slack [m] of the motion test.
+MOTION_SLACK = 0.0001
 
 
 @dataclass(frozen=True)
@@ -53,9 +61,10 @@ class EpisodeConfig:
         span_threshold: contact-set extent classified as localized [m].
         contact_threshold_deg: deflection that means contact [deg].
         friction_cone: largest finger-object friction coefficient assumed by the
-            single-contact test that narrows each new contact set by the direction
-            the joint bends (:mod:`explorer.contact_model`); None opens sets with
-            every candidate, as the paper's Algorithm 1.
+            single-contact tests that narrow each new contact set by the direction
+            the joint bends and by how the finger moved while the contact held
+            (:mod:`explorer.contact_model`); None opens sets with every candidate,
+            as the paper's Algorithm 1.
     """
 
     object: Mapping[str, Any] = field(
@@ -171,6 +180,7 @@ class EpisodeRuntime:
                 else sweeper_margin(self.noise, self.kinematics, list(links))
             )
             self.target_lo, self.target_hi = _target_box(world, cfg)
+            threshold = float(np.deg2rad(cfg.contact_threshold_deg))
             self.map = VoxelMap.from_bounds(self.target_lo, self.target_hi, cfg.resolution)
             self.sweeper = Sweeper(
                 self.map,
@@ -186,7 +196,16 @@ class EpisodeRuntime:
             )
             spec = world.spec
             self._distal_shape_pose = spec.shape_poses[spec.DISTAL]
-            threshold = np.deg2rad(cfg.contact_threshold_deg)
+            # the distal link's recent poses and deflections, for the motion test
+            self._recent: deque[tuple[NDArray[np.float64], float]] = deque(
+                maxlen=max(2, round(STEADY_WINDOW / self.options.time_step)) + 1
+            )
+            self._steady_level = 0.5 * threshold
+            self._motion_tolerance = (
+                2.0 * worst_case_link_error(self.noise, self.kinematics)[spec.DISTAL]
+                + PENETRATION_BOUND
+                + MOTION_SLACK
+            )
             self.detector = ContactDetector(
                 DetectorOptions(threshold=threshold, release=min(np.deg2rad(12.0), threshold))
             )
@@ -212,8 +231,10 @@ class EpisodeRuntime:
         poses = self.kinematics.link_poses(obs.q_arm, obs.finger_angles)
         contact = self.detector.update(obs.finger_angles, obs.t)
         torque = None
-        if contact and self.config.friction_cone is not None:
+        if self.config.friction_cone is not None:
             spec = self.world.spec
+            self._recent.append((poses[spec.DISTAL], self.detector.magnitude))
+        if contact and self.config.friction_cone is not None:
             torque = finger_torque(
                 obs.finger_angles,
                 spec.stiffness,
@@ -222,6 +243,14 @@ class EpisodeRuntime:
                 spec.distal_mass,
                 self.options.gravity,
             )
+            recent = self._recent
+            if len(recent) == recent.maxlen and all(m >= self._steady_level for _, m in recent):
+                T_now = poses[spec.DISTAL]
+                torque = replace(
+                    torque,
+                    earlier=invert(T_now) @ recent[0][0],
+                    motion_tolerance=self._motion_tolerance,
+                )
         update = self.sweeper.update(poses, contact, obs.t, torque)
         return Tick(obs, contact, update, self.world.path_done)
 

@@ -185,19 +185,22 @@ def box_shrunk_half_extents(R, h, margin, res):
 
 
 @nb.njit(cache=True, inline="always")
-def _column_interval(R, p, hs, w, cx, cy, nz, c0, steep):
+def _column_interval(R, p, hs, w, cx, cy, nz, c0, zr):
     """Voxels k of column (cx, cy) whose centres pass the box predicate.
 
     Slab clipping in k units, branch-free in the common case. Returns
     ``(lo, hi, lo_f, hi_f, settle)``; (1, 0) is an empty column. When
     ``settle`` is True an end lies within 1e-6 voxel of an integer, or a level
-    box axis (``w == 0``) is within 1e-9 m of binding, or some axis is nearly
-    level (``steep`` False), and the caller must settle the ends with
-    :func:`_settle` (kept out of this function: calling it from here makes the
-    common path five times slower in numba).
+    box axis (``w == 0``) is within 1e-9 m of binding, or a nearly level axis
+    (``|R[2, a]| < 1e-3``, whose slab is huge in k units) may bind within the
+    column, and the caller must settle the ends with :func:`_settle` (kept out
+    of this function: calling it from here makes the common path five times
+    slower in numba). ``zr`` [m] bounds ``|z - p_z|`` over the box: a nearly
+    level axis that cannot bind within it is left out, and the column is cut to
+    it (voxels beyond it are outside the box's bounds, so never inside).
     """
-    klo_f = -np.inf
-    khi_f = np.inf
+    klo_f = c0 - zr * abs(w[3])
+    khi_f = c0 + zr * abs(w[3])
     level = False
     for a in range(3):
         A = R[0, a] * (cx - p[0]) + R[1, a] * (cy - p[1])
@@ -206,6 +209,13 @@ def _column_interval(R, p, hs, w, cx, cy, nz, c0, steep):
                 return 1, 0, 0.0, 0.0, False
             level = level or abs(A) > hs[a] - 1e-9
             continue
+        if abs(R[2, a]) < 1e-3:
+            reach = abs(R[2, a]) * zr
+            if abs(A) + reach < hs[a] - 1e-9:
+                continue  # holds everywhere within zr of the centre
+            if abs(A) - reach > hs[a] + 1e-9:
+                return 1, 0, 0.0, 0.0, False
+            level = True
         u = (hs[a] - A) * w[a] + c0
         v = (-hs[a] - A) * w[a] + c0
         klo_f = max(klo_f, min(u, v))
@@ -214,7 +224,7 @@ def _column_interval(R, p, hs, w, cx, cy, nz, c0, steep):
         return 1, 0, 0.0, 0.0, False
     klo = max(math.ceil(klo_f), 0)
     khi = min(math.floor(khi_f), nz - 1)
-    if level or not steep or _near_integer(klo_f) or _near_integer(khi_f):
+    if level or _near_integer(klo_f) or _near_integer(khi_f):
         return klo, khi, klo_f, khi_f, True
     if klo > khi:
         return 1, 0, 0.0, 0.0, False
@@ -269,13 +279,12 @@ def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, 
     if hs[0] < 0.0 or hs[1] < 0.0 or hs[2] < 0.0:
         return 0, 0, 0
     ext = np.empty(3)
-    w = np.empty(3)
-    steep = True
+    w = np.empty(4)  # k units per metre along each box axis; w[3]: along z
     for x in range(3):
         ext[x] = abs(R[x, 0]) * hs[0] + abs(R[x, 1]) * hs[1] + abs(R[x, 2]) * hs[2]
         w[x] = 1.0 / (R[2, x] * res) if abs(R[2, x]) >= 1e-12 else 0.0
-        if 1e-12 <= abs(R[2, x]) < 1e-3:
-            steep = False
+    w[3] = 1.0 / res
+    zr = ext[2] + res  # every centre inside the shrunk box is within ext[2] of p_z
     c0 = (p[2] - origin[2]) / res - 0.5
     i0, i1 = _index_range(p[0], ext[0], origin[0], res, nx)
     j0, j1 = _index_range(p[1], ext[1], origin[1], res, ny)
@@ -313,7 +322,7 @@ def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, 
                         all_cols = False
                         continue
                     cy = origin[1] + (j + 0.5) * res
-                    a, b, af, bf, settle = _column_interval(R, p, hs, w, cx, cy, nz, c0, steep)
+                    a, b, af, bf, settle = _column_interval(R, p, hs, w, cx, cy, nz, c0, zr)
                     if settle:
                         a, b = _settle(R, p, hs, cx, cy, origin[2], res, nz, a, b, af, bf)
                     lo[li, lj] = a

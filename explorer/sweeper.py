@@ -50,8 +50,9 @@ class SweeperOptions:
         contact_model: when given, and the update carries a
             :class:`~explorer.contact_model.TorqueReading`, a new set keeps only
             the candidates where a single contact within the friction cone could
-            have bent the joint the measured way (paper Fig. 6). ``None``: every
-            candidate, as in Algorithm 1.
+            have bent the joint the measured way, and (when the reading carries
+            an earlier pose) moved the way the finger did (paper Fig. 6).
+            ``None``: every candidate, as in Algorithm 1.
     """
 
     margin: float = 0.0005

@@ -122,6 +122,33 @@ def test_voxels_near_an_edge_try_both_faces() -> None:
     assert not cone.admits_voxels(LINK, c, 0.001, 0.0005, reading((1.0, 0.0)))[0]
 
 
+def _shell_voxels(res: float = 0.001) -> np.ndarray:
+    """Centres (link frame) of the voxels on the default link's surface shell."""
+    g = np.arange(-0.0125, 0.0126, res)
+    z = np.arange(-0.0325, 0.0326, res)
+    c = np.stack(np.meshgrid(g, g, z, indexing="ij"), axis=-1).reshape(-1, 3)
+    d = LINK.signed_distance(c)
+    return c[(d > -0.0005) & (d <= 0.0014)]
+
+
+def test_motion_along_the_axis_rules_out_the_tip_face_but_not_the_pushed_side() -> None:
+    cone = FrictionCone(friction=1.0, tolerance_deg=15.0)
+    c = _shell_voxels()
+    still = reading((-1.0, 0.0))
+    moved = TorqueReading(PIVOT, AXES, still.torque,
+                          earlier=make_pose(translation=(0.0, 0.0, -0.001)),  # came 1 mm along +z
+                          motion_tolerance=0.0003)  # fmt: skip
+    a = cone.admits_voxels(LINK, c, 0.001, 0.0005, still)
+    b = cone.admits_voxels(LINK, c, 0.001, 0.0005, moved)
+    tip = (c[:, 2] > 0.0295) & (np.abs(c[:, 0]) < 0.008) & (np.abs(c[:, 1]) < 0.008)
+    front = (c[:, 1] < -0.0095) & (np.abs(c[:, 0]) < 0.008) & (c[:, 2] > 0.0) & (c[:, 2] < 0.028)
+    assert a[tip].all() and not b[tip].any()  # friction alone keeps the tip face; motion not
+    assert a[front].all() and b[front].all()  # the pushed face moved along itself: kept
+    edge = (c[:, 1] < -0.0095) & (c[:, 2] > 0.0295) & (np.abs(c[:, 0]) < 0.008)
+    assert b[edge].all()  # the front edge of the tip: a normal between sees no motion
+    assert not (b & ~a).any()  # the motion test only ever removes candidates
+
+
 def test_no_measured_direction_excludes_nothing() -> None:
     x = face_points((0, 1, 0))
     n = np.tile([0.0, 1.0, 0.0], (len(x), 1))

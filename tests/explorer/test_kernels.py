@@ -73,3 +73,24 @@ def test_sweep_grows_pools_and_stays_identical():
         assert vmap.sweep(link, T).emptied == ref.sweep(link, T)
     np.testing.assert_array_equal(vmap.dense(), ref.states)
     assert vmap.leaf_blocks > 64  # the initial leaf pool was outgrown
+
+
+def test_box_kernel_matches_reference_with_nearly_level_axes():
+    """Axes tilted 1e-6..1e-2 rad off level: the slab maths meets huge slopes there."""
+    from robots.poses import rotation_about
+
+    rng = np.random.default_rng(8)
+    for margin in (0.0, 0.0005):
+        link = LinkVoxelizer(LINK_SHAPES["box"], 0.001, margin)
+        vmap = VoxelMap.from_bounds([0, 0, 0], [0.1, 0.1, 0.1], 0.001)
+        ref = DenseReferenceMap(vmap.grid)
+        rots = _axis_rotations()
+        for _ in range(40):
+            base = rots[rng.integers(len(rots))]
+            tilt = 10.0 ** rng.uniform(-6, -2) * rng.choice([-1, 1])
+            axis = rng.normal(size=3)
+            R = rotation_about(axis / np.linalg.norm(axis), tilt) @ base
+            p = np.round(rng.uniform(0.02, 0.08, 3), 3) + 0.0005 * rng.integers(0, 2, 3)
+            T = make_pose(R, p)
+            assert vmap.sweep(link, T).emptied == ref.sweep(link, T)
+        np.testing.assert_array_equal(vmap.dense(), ref.states)

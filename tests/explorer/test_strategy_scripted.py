@@ -74,19 +74,22 @@ def test_safe_sound_and_localizes(name: str) -> None:
 
 
 #: Measured at budget 60 s, seed 0, noise none (contact_error_max_mm), with the
-#: friction-cone test on (``EpisodeConfig.friction_cone`` = 1.0): these objects are
-#: touched at the finger's tip corner, and a contact there has a twin on the tip face
-#: that explains the same deflection through friction. The tip face's far voxels (up
-#: to 20 mm from the object) stay in the localized sets, because nothing the strategy
-#: does sweeps the space beyond the tip.
-_ERROR_GAP = {"sphere": 22.3, "l_block": 23.3}
+#: single-contact tests on (``EpisodeConfig.friction_cone`` = 1.0):
+#: - sphere: front-face voxels up to 14 mm from a tip-corner contact, where the
+#:   sphere has curved 3.7 mm away from the flat face; the strategy's post-contact
+#:   face sweeps do not reach them (its own contacts stop them);
+#: - l_block: voxels along the tip's back edges. A contact there, with its normal
+#:   between the tip face's and a side face's, explains both the deflection and the
+#:   finger's motion as well as the true contact at the front edge does; nothing
+#:   the strategy does sweeps the space beyond the tip.
+_ERROR_GAP = {"sphere": 3.7, "l_block": 23.3}
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", [
     pytest.param(n, marks=pytest.mark.xfail(
         strict=True, reason=f"known gap: contact error max {_ERROR_GAP[n]} mm measured; "
-        "tip-face voxels of tip contacts stay in localized sets"))
+        "unswept voxels near the tip stay in localized sets"))
     if n in _ERROR_GAP else n
     for n in sorted(OBJECTS)
 ])
