@@ -118,6 +118,7 @@ class Sweeper:
                 f"sensing links {list(sensing)} must be a non-empty subset of {sorted(links)}"
             )
         self.map = vmap
+        # prepared at the map's resolution, so the map's own check can be skipped
         self._links = {
             name: LinkVoxelizer(shape, vmap.resolution, self.options.margin)
             for name, shape in links.items()
@@ -187,7 +188,7 @@ class Sweeper:
         emptied = contact_emptied = 0
         swept = []
         for name, link in self._links.items():
-            r = self.map.sweep(link, checked[name])
+            r = self.map.sweep_checked(link, checked[name])
             emptied += r.emptied
             contact_emptied += r.contact_emptied
             if r.contact_emptied:

@@ -259,7 +259,10 @@ class VoxelMap:
             raise InvalidInputError(
                 f"link prepared for resolution {link.resolution} m, map has {self.resolution} m"
             )
-        T = as_pose_fast(pose, "link pose")
+        return self.sweep_checked(link, as_pose_fast(pose, "link pose"))
+
+    def sweep_checked(self, link: LinkVoxelizer, T: NDArray[np.float64]) -> SweepResult:
+        """:meth:`sweep` for a caller that has checked ``T`` (4x4 float64 rigid) and the link."""
         R = T[:3, :3]
         p = T[:3, 3]
         emptied = contact = 0

@@ -61,6 +61,9 @@ class Clearance:
         # panda_link3 on are held above it.
         object.__setattr__(self, "_table_checked", [
             b.link not in ("panda_link0", "panda_link1", "panda_link2") for b in bodies])
+        object.__setattr__(self, "_centres", np.array([c for c, _ in self._obbs]))  # type: ignore[attr-defined]
+        object.__setattr__(self, "_halves", np.array([h for _, h in self._obbs]))  # type: ignore[attr-defined]
+        object.__setattr__(self, "_table_mask", np.array(self._table_checked))  # type: ignore[attr-defined]
         d_lo, d_hi = self.kin.spec.distal.local_bounds()
         object.__setattr__(self, "_distal", _corners(d_lo, d_hi))
 
@@ -71,6 +74,15 @@ class Clearance:
         which contains the body), tested against the grown object box and the
         table by the separating-axis theorem.
         """
+        poses = np.asarray(self.kin.rigid_body_poses(q, self._bodies))  # type: ignore[attr-defined]
+        half_box = 0.5 * (self.hi - self.lo) + self.clearance
+        centre_box = 0.5 * (self.hi + self.lo)
+        zmin = self.table_z + self.clearance
+        return bool(_bodies_clear(poses, self._centres, self._halves,  # type: ignore[attr-defined]
+                                  self._table_mask, centre_box, half_box, zmin))  # type: ignore[attr-defined]
+
+    def rigid_ok_reference(self, q: NDArray[np.float64]) -> bool:
+        """Numpy twin of :meth:`rigid_ok`."""
         poses = self.kin.rigid_body_poses(q, self._bodies)  # type: ignore[attr-defined]
         half_box = 0.5 * (self.hi - self.lo) + self.clearance
         centre_box = 0.5 * (self.hi + self.lo)
@@ -82,7 +94,7 @@ class Clearance:
             c = R @ centre + T[:3, 3]
             if check_table and c[2] - float(np.abs(R[2]) @ half) < zmin:
                 return False
-            if obb_overlaps_aabb(c, R, half, centre_box, half_box):
+            if obb_overlaps_aabb_reference(c, R, half, centre_box, half_box):
                 return False
         return True
 
@@ -124,6 +136,27 @@ def _obb_overlaps_aabb(c, R, h, cb, hb):  # pragma: no cover - compiled
             rb = h[j1] * A[i, j2] + h[j2] * A[i, j1]
             if abs(t[i2] * R[i1, j] - t[i1] * R[i2, j]) > ra + rb:
                 return False
+    return True
+
+
+@nb.njit(cache=True)
+def _bodies_clear(poses, centres, halves, table_mask, cb, hb, zmin):  # pragma: no cover
+    """Every oriented body box above ``zmin`` (where masked) and clear of the box."""
+    c = np.empty(3)
+    R = np.empty((3, 3))
+    for b in range(poses.shape[0]):
+        for i in range(3):
+            for j in range(3):
+                R[i, j] = poses[b, i, j]
+            c[i] = (poses[b, i, 0] * centres[b, 0] + poses[b, i, 1] * centres[b, 1]
+                    + poses[b, i, 2] * centres[b, 2] + poses[b, i, 3])
+        if table_mask[b]:
+            down = (abs(R[2, 0]) * halves[b, 0] + abs(R[2, 1]) * halves[b, 1]
+                    + abs(R[2, 2]) * halves[b, 2])
+            if c[2] - down < zmin:
+                return False
+        if _obb_overlaps_aabb(c, R, halves[b], cb, hb):
+            return False
     return True
 
 

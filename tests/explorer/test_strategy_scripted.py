@@ -63,6 +63,23 @@ def test_compiled_obb_test_agrees_with_its_numpy_twin() -> None:
     assert 300 < hits < 2700  # both outcomes are exercised
 
 
+def test_compiled_clearance_check_agrees_with_its_numpy_twin() -> None:
+    from explorer.strategies.motions import Clearance
+    from robots.kinematics import FingerArmKinematics
+
+    kin = FingerArmKinematics()
+    rng = np.random.default_rng(6)
+    clear = Clearance(kin, np.array([0.45, -0.05, 0.0]), np.array([0.55, 0.05, 0.1]), 0.01)
+    lo, hi = kin.model.lowerPositionLimit[:7], kin.model.upperPositionLimit[:7]
+    outcomes = set()
+    for _ in range(300):
+        q = rng.uniform(lo, hi)
+        fast = clear.rigid_ok(q)
+        assert fast == clear.rigid_ok_reference(q)
+        outcomes.add(fast)
+    assert outcomes == {True, False}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(OBJECTS))
 def test_safe_sound_and_localizes(name: str) -> None:
