@@ -63,6 +63,10 @@ class ValidityOptions:
         table_height: z [m] of the table plane.
         table_clearance: smallest gap [m] between any moving body and the table.
         self_clearance: smallest gap [m] between bodies of non-adjacent links.
+        object_box: optional ``((x0, y0, z0), (x1, y1, z1))`` [m], a box known to hold
+            the object (a vision system's bound): voxels whose centres lie outside
+            it count as free for the rigid links, as space outside the target
+            volume does. None: only Empty voxels are free.
     """
 
     motion_resolution: float = 0.005
@@ -71,6 +75,7 @@ class ValidityOptions:
     table_height: float = 0.0
     table_clearance: float = 0.002
     self_clearance: float = 0.0
+    object_box: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
 
     def __post_init__(self) -> None:
         for name in ("motion_resolution", "rigid_cell"):
@@ -124,6 +129,16 @@ class DistanceField:
         return np.where(np.isinf(D), np.inf, out)
 
 
+def _inside_box_mask(snapshot: MapSnapshot, box: tuple[tuple[float, float, float],
+                                                      tuple[float, float, float]]) -> NDArray:
+    """True at voxels whose centres lie in ``box`` (closed)."""
+    lo, hi = (np.asarray(v, dtype=np.float64) for v in box)
+    axes = [snapshot.origin[a] + (np.arange(n) + 0.5) * snapshot.resolution
+            for a, n in enumerate(snapshot.states.shape)]
+    m = [(x >= lo[a]) & (x <= hi[a]) for a, x in enumerate(axes)]
+    return m[0][:, None, None] & m[1][None, :, None] & m[2][None, None, :]
+
+
 class ValidityChecker:
     """Validity of arm configurations (n, 7) [rad] and of straight joint-space motions.
 
@@ -139,7 +154,10 @@ class ValidityChecker:
         self.snapshot = snapshot
         self.options = ValidityOptions() if options is None else options
         o = self.options
-        self.rigid_field = DistanceField.of(snapshot, snapshot.states != EMPTY,
+        blocked = snapshot.states != EMPTY
+        if o.object_box is not None:
+            blocked = blocked & _inside_box_mask(snapshot, o.object_box)
+        self.rigid_field = DistanceField.of(snapshot, blocked,
                                             max(o.rigid_cell, snapshot.resolution))
         self.contact_field = DistanceField.of(
             snapshot, snapshot.states == CONTACT,

@@ -1,82 +1,88 @@
 """``planned``: motion choice as path planning (paper V-D) in the closed loop.
 
-Each **query** freezes the map (:class:`explorer.planning_view.SweeperMapView`),
-makes goal poses — pad and tip poses over the voxels of open contact sets when
-there are any (narrowing, Algorithm 1 step 4), else probes past the frontier of
-the unknown (:mod:`explorer.strategies.planned_goals`) — solves them by IK, keeps
-the valid ones of lowest cost density and asks :class:`planners.JointSpacePlanner`
-for a joint-space path under the map with the cost (``--cost``). Validity is the
-planners' :class:`planners.ValidityChecker`: rigid links only in Empty voxels or
-outside the target volume, the distal link never in a Contact voxel.
+The paper casts the choice of motion as path planning: prioritise regions by a
+global goal, choose motions that create and narrow contact sets, never risk a
+catastrophic collision. This strategy keeps the guarded motions of
+:class:`explorer.strategies.scripted.ScriptedStrategy` (a probe is a straight
+approach of the tilted fingertip that stops on contact, backs off and sweeps
+the faces that met the surface, with the rigid bodies kept clear of the
+object's box), and **plans which probe comes next and how the arm gets there**:
 
-The path is cut into short straight pieces, each sent with its own speed: where
-the distal link may overlap non-Empty voxels (the test of
-:func:`planners.time_parametrize`) its points move at most ``probe_speed``, elsewhere
-the arm moves at the context's joint speed limit. Closed loop:
+- **Candidates** at each decision: the probes that roll and shift the finger
+  at a site whose first probe touched (narrowing that contact); **follow-up**
+  sites next to every newly localized contact, along the surface's tangent
+  plane estimated from the set's normal, approached against that normal (where
+  the surface goes on, a probe there touches); and the next untried sites on the
+  faces of the object's box (the prior, as in ``scripted``).
+- **Choice**: up to 40 candidates are screened by the cost plug-in's density
+  (``--cost``) at their start pose (one IK each), and those at or above
+  ``forbidden`` (100) go last; the first few have their whole motion (transfer
+  and approach, solved by IK) scored with the cost integrated along it over the
+  current map; the cheapest runs. A cost that forbids a region with a density
+  of 100 or more there keeps the finger out of it while another probe remains.
+- **Transfer**: OMPL (:class:`planners.JointSpacePlanner`, under the map's
+  validity: rigid links only in Empty voxels or outside the object's box — the
+  box the target volume was grown from, the vision system's bound — the distal
+  link never in a Contact voxel) plans the arm to the probe's
+  start with the same cost; its path is taken when it also keeps the whole
+  finger clear of the object's box at every step (a transfer moves fast, so the
+  distal link does not sense its way there). Otherwise the straight Cartesian
+  transfer of ``scripted`` is used.
+- **Bounding surfaces**: a set still open after ``max_attempts`` probes at its
+  site (every variant run, none narrowing it) is closed as a bounding surface
+  (Algorithm 1, 7B).
 
-- a **contact** (the detector's rising edge or a newly opened set) stops the arm,
-  which backs off along the way it came until it is ``backoff`` [m] back and
-  valid under the updated map; then a new query;
-- a set **localized** while a path runs makes the rest of the path be checked
-  against the new map; an invalid rest means a new query;
-- an open set that ``max_attempts`` narrowing queries in a row have not made
-  smaller (no goal, no path, or a path that emptied none of its voxels) is
-  closed as a **bounding surface** (Algorithm 1, 7B).
-
-``planning_times`` holds the wall-clock time [s] of every query (goals, IK and
-OMPL together), which :func:`explorer.episode.run_episode` reports as
-``planning_time_p50_s``. The strategy never reads ground truth.
+``planning_times`` holds the wall time [s] of every decision (candidate IK,
+scoring and OMPL together), reported as ``planning_time_p50_s``. The strategy
+never reads ground truth.
 """
 
 from __future__ import annotations
 
 import itertools
 import time
-from collections import deque
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from explorer.contact_sets import SetStatus
 from explorer.planning_view import SweeperMapView
-from explorer.strategies.base import Strategy, StrategyContext, Tick
-from explorer.strategies.planned_goals import probe_poses, rank_goals
+from explorer.strategies.base import StrategyContext, Tick
+from explorer.strategies.scripted import ScriptedStrategy, _Segment, _Site, _Variant
 from explorer.sweeper import Sweeper
 from planners.costs import parse_cost
-from planners.costs.base import CostContext
+from planners.costs.base import CostContext, StateBatch
 from planners.exceptions import PlannersError
-from planners.goals import GoalOptions, candidate_poses, goal_configurations
 from planners.map_view import MapSnapshot
+from planners.objective import path_cost
 from planners.planner import JointSpacePlanner, PlannerOptions
-from planners.validity import ValidityChecker, ValidityOptions
-from robots.shapes import Box
+from planners.validity import ValidityOptions
 from sim.control import JointPath
 from sim.world import Observation
 
 #: The default objective: narrow open sets first, then explore, on short paths.
 DEFAULT_COST = "narrowing=5,frontier=1,path_length=1"
+_Z = np.array([0.0, 0.0, 1.0])
 
 
-class PlannedStrategy(Strategy):
-    """Plan, execute in closed loop, replan on contact or invalidation (see the module doc).
+class PlannedStrategy(ScriptedStrategy):
+    """Guarded probes chosen by a cost over the map, transfers planned by OMPL.
 
     Args:
         cost: ``--cost`` spec, a weighted sum of registered or ``module:Class`` cost
             functions (default :data:`DEFAULT_COST`).
-        planner: OMPL planner name (BIT* found goals most reliably within budget).
-        plan_time: OMPL wall-clock budget [s] per query.
-        goal_time: IK wall-clock budget [s] per query.
-        goals: goals (lowest cost density first) given to the planner.
-        probe_speed: speed cap [m/s] of every point while the distal link may
-            overlap non-Empty voxels.
-        depth: how far [m] probes reach past the frontier.
-        backoff: distance [m] the arm retreats along its way after a contact.
-        max_attempts: narrowing queries without progress before a set is closed
-            as a bounding surface.
-        max_acceleration: joint acceleration limit [rad/s^2] of every command.
-        piece: longest joint step [rad] of the sub-segments a path is cut into
-            (each gets its own speed).
+        planner: OMPL planner name for the transfers.
+        plan_time: OMPL wall-clock budget [s] per transfer query.
+        candidates: most candidate probes solved and scored per decision.
+        follow_step: distance [m] from a localized contact to its follow-up sites.
+        follow_limit: most follow-up sites waiting at once (the newest are kept).
+        follow_inset: follow-up sites stay this far [m] inside the faces of the
+            object's box (past its edges the tip would meet an edge).
+        max_attempts: probes at a site after which its still-open sets are closed as
+            bounding surfaces.
+        cost_resolution: joint step [rad] at which a motion's cost is integrated.
+        **options: the guarded motions' options (see :class:`ScriptedStrategy`).
     """
 
     name: ClassVar[str] = "planned"
@@ -84,280 +90,279 @@ class PlannedStrategy(Strategy):
     def __init__(
         self,
         cost: str | None = None,
-        planner: str = "bitstar",
+        planner: str = "rrtstar",
         plan_time: float = 0.25,
-        goal_time: float = 0.2,
-        goals: int = 4,
-        probe_speed: float = 0.05,
-        depth: float = 0.025,
-        backoff: float = 0.01,
-        max_attempts: int = 3,
-        max_acceleration: float = 2.0,
-        piece: float = 0.05,
+        candidates: int = 6,
+        follow_step: float = 0.014,
+        follow_limit: int = 24,
+        follow_inset: float = 0.004,
+        max_attempts: int = 5,
+        cost_resolution: float = 0.05,
+        **options: Any,
     ) -> None:
+        super().__init__(**options)
         self.cost_spec = cost or DEFAULT_COST
         self.cost = parse_cost(self.cost_spec)
         self.planner_name = planner
         self.plan_time = float(plan_time)
-        self.goal_time = float(goal_time)
-        self.n_goals = int(goals)
-        self.probe_speed = float(probe_speed)
-        self.depth = float(depth)
-        self.backoff = float(backoff)
+        self.n_candidates = int(candidates)
+        self.follow_step = float(follow_step)
+        self.follow_limit = int(follow_limit)
+        self.follow_inset = float(follow_inset)
         self.max_attempts = int(max_attempts)
-        self.max_acceleration = float(max_acceleration)
-        self.piece = float(piece)
-        self.cooldown_ticks = 12
+        self.cost_resolution = float(cost_resolution)
+        #: control ticks to wait after a decision found no feasible probe
+        self.idle_ticks = 240
+        #: candidates screened by the cost at their start pose per decision
+        self.screen = 40
+        #: a cost density at or above this marks a probe start the cost forbids
+        self.forbidden = 100.0
         self.validity = ValidityOptions()
         PlannerOptions(planner=planner, time_budget=self.plan_time)  # fail early on bad names
         self.planning_times: list[float] = []
         self._planner: JointSpacePlanner | None = None
-        self._ctx: StrategyContext | None = None
 
     # ------------------------------------------------------------------ set-up
     def reset(self, ctx: StrategyContext, obs: Observation) -> None:  # noqa: D102
-        self._ctx = ctx
+        super().reset(ctx, obs)
         if self._planner is None or self._planner.kinematics is not ctx.kinematics:
             self._planner = JointSpacePlanner(ctx.kinematics)
         self._seed = int(ctx.rng.integers(1, 2**31 - 1))
-        self._rng = np.random.default_rng(self._seed)
-        self._centre = 0.5 * (np.asarray(ctx.target_lo) + np.asarray(ctx.target_hi))
-        self._queue: deque[tuple[NDArray[np.float64], float]] = deque()
-        self._history: deque[NDArray[np.float64]] = deque(maxlen=6000)
-        self._mode = "idle"  # idle | moving | backoff | settle
-        self._was_contact = False
+        # the rigid links may use the unexplored margin of the target volume outside
+        # the object's box (the vision bound the target volume was grown from); the
+        # checker's own margins (covers, motion resolution, cells) keep them off it
+        self.validity = ValidityOptions(
+            rigid_cell=0.002,
+            object_box=(tuple(self._lo.tolist()), tuple(self._hi.tolist())),
+        )
+        self._sweeper: Sweeper | None = None
         self._view: SweeperMapView | None = None
-        self._attempts: dict[int, int] = {}
-        self._sizes: dict[int, int] = {}
-        self._narrowing = False
-        self._settle = 0
-        self._cooldown = 0
-        self._retreats = 0
+        self._prior = [i for i in range(len(self._sites_list))]
+        self._followups: list[_Site] = []
+        self._seen_sets: set[int] = set()
+        self._visited: list[NDArray[np.float64]] = []
+        self._variants_left: list[tuple[_Site, _Variant]] = []
+        self._stale: dict[int, tuple[int, int]] = {}  # open set -> (size, decisions unchanged)
+        self._last_touched = False
+        self._t_now = 0.0
+        self._idle = 0
         self.planning_times = []
-        self.stats = {"queries": 0, "paths": 0, "no_goal": 0, "no_path": 0,
-                      "contacts": 0, "replans": 0, "bounding": 0, "invalid_start": 0}
-
-    # ------------------------------------------------------------------ queries
-    def _snapshot(self) -> tuple[MapSnapshot, ValidityChecker]:
-        assert self._planner is not None and self._view is not None
-        snap = MapSnapshot.of(self._view)
-        return snap, self._planner.checker(snap, self.validity)
-
-    def _query(self, q0: NDArray[np.float64], sweeper: Sweeper) -> NDArray[np.float64] | None:
-        """One planning query from ``q0``: a path (n, 7) [rad], or None."""
-        ctx, planner = self._ctx, self._planner
-        assert ctx is not None and planner is not None
-        t0 = time.perf_counter()
-        self.stats["queries"] += 1
-        snap, check = self._snapshot()
-        seed = int(self._rng.integers(1, 2**31 - 1))
-        distal = ctx.finger.distal
-        assert isinstance(distal, Box)
-        open_sets = sweeper.sets_with(SetStatus.OPEN)
-        self._narrowing = bool(open_sets)
-        if open_sets:
-            opts = GoalOptions(targets=4, orientations=3, time_budget=self.goal_time,
-                               max_goals=3 * self.n_goals, seed=seed)
-            poses = [p for p in candidate_poses(snap, distal, opts) if p.kind != "frontier"]
-        else:
-            opts = GoalOptions(time_budget=self.goal_time, max_goals=3 * self.n_goals, seed=seed)
-            poses = probe_poses(snap, distal, self._rng, self._centre, depth=self.depth)
-        goals = goal_configurations(ctx.kinematics, check, q0, opts, poses=poses)
-        path = None
-        if len(goals.q) == 0:
-            self.stats["no_goal"] += 1
-        else:
-            best = rank_goals(self.cost, CostContext.of(check), goals.q, self.n_goals)
-            try:
-                result = planner.plan(
-                    snap, q0, goals.q[best], self.cost,
-                    PlannerOptions(planner=self.planner_name, time_budget=self.plan_time,
-                                   seed=self._seed, validity=self.validity))
-            except PlannersError:
-                result = None
-            if result is not None and result.found:
-                path = result.path
-                self.stats["paths"] += 1
-            else:
-                self.stats["no_path"] += 1
-        self.planning_times.append(time.perf_counter() - t0)
-        if path is not None:
-            self._load(check, path)
-        return path
-
-    def _load(self, check: ValidityChecker, path: NDArray[np.float64]) -> None:
-        """Cut ``path`` into sub-segments, each with its own speed, and queue them."""
-        ctx = self._ctx
-        assert ctx is not None
-        dense = [path[0]]
-        for a, b in itertools.pairwise(path):
-            n = max(1, int(np.ceil(float(np.max(np.abs(b - a))) / self.piece)))
-            dense += [a + (b - a) * (i / n) for i in range(1, n + 1)]
-        p = np.asarray(dense)
-        slow = [bool(check.distal_in_unknown(check.motion_states(a, b)).any())
-                for a, b in itertools.pairwise(p)]
-        corners = self._distal_corners(p)
-        self._queue.clear()
-        last_v = None
-        for i in range(1, len(p)):
-            step = float(np.max(np.abs(p[i] - p[i - 1])))
-            v = ctx.max_joint_velocity
-            if slow[i - 1]:
-                # the distal link's points move at most probe_speed (pieces are short:
-                # the displacement of its corners stands for the motion's)
-                moved = float(np.max(np.linalg.norm(corners[i] - corners[i - 1], axis=1)))
-                v = min(v, step * self.probe_speed / max(moved, 1e-6))
-            v = max(v, 1e-3)
-            if self._queue and last_v is not None and abs(v - last_v) < 1e-9 and not slow[i - 1]:
-                self._queue[-1] = (p[i], v)  # same straight line, same speed: merge
-            else:
-                self._queue.append((p[i], v))
-            last_v = v
-        self._path = p
-
-    # ------------------------------------------------------------------ helpers
-    def _distal_corners(self, qs: NDArray[np.float64]) -> NDArray[np.float64]:
-        """World corners (n, 8, 3) [m] of the (undeflected) distal link at each of ``qs``."""
-        ctx = self._ctx
-        assert ctx is not None
-        lo, hi = ctx.finger.distal.local_bounds()
-        c = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                      for z in (lo[2], hi[2])])  # fmt: skip
-        out = []
-        for q in qs:
-            T = ctx.kinematics.link_poses(q)[ctx.finger.DISTAL]
-            out.append(c @ T[:3, :3].T + T[:3, 3])
-        return np.asarray(out)
-
-    def _send(self) -> JointPath:
-        q, v = self._queue.popleft()
-        return JointPath(q[None, :], max_velocity=v, max_acceleration=self.max_acceleration)
-
-    def _backoff_path(self, q_now: NDArray[np.float64], distance: float
-                      ) -> NDArray[np.float64] | None:
-        """Waypoints back along the way the arm came, to a state valid under the map now."""
-        ctx = self._ctx
-        assert ctx is not None
-        _, check = self._snapshot()
-        kin = ctx.kinematics
-        tip0 = kin.link_poses(q_now)[ctx.finger.DISTAL][:3, 3]
-        out: list[NDArray[np.float64]] = []
-        last = q_now
-        for q in reversed(self._history):
-            if float(np.max(np.abs(q - last))) < 0.03:
-                continue
-            out.append(q)
-            last = q
-            far = np.linalg.norm(kin.link_poses(q)[ctx.finger.DISTAL][:3, 3] - tip0)
-            if far >= distance and check.is_valid(q):
-                return np.asarray(out)
-        return np.asarray(out) if out else None
-
-    def _close_stuck_sets(self, sweeper: Sweeper, t: float) -> None:
-        """Count narrowing attempts without progress; close sets that ran out of them."""
-        for s in sweeper.sets_with(SetStatus.OPEN):
-            before = self._sizes.get(s.id)
-            if before is not None:
-                self._attempts[s.id] = 0 if s.size < before else self._attempts.get(s.id, 0) + 1
-            self._sizes[s.id] = s.size
-            if self._attempts.get(s.id, 0) >= self.max_attempts:
-                sweeper.close_bounding(s.id, t)
-                self.stats["bounding"] += 1
+        self.stats = {"decisions": 0, "paths": 0, "ompl_paths": 0, "ompl_failed": 0,
+                      "followups": 0, "prior": 0, "variants": 0, "no_candidate": 0,
+                      "bounding": 0}  # fmt: skip
 
     # ------------------------------------------------------------------ the loop
     def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | None:  # noqa: D102
         if self._view is None:
+            self._sweeper = sweeper
             self._view = SweeperMapView(sweeper)
-        q = np.asarray(tick.obs.q_arm, dtype=np.float64).copy()
-        self._history.append(q)
-        rising = tick.in_contact and not self._was_contact
-        self._was_contact = tick.in_contact
-        new_contact = rising or tick.update.opened is not None
+        self._t_now = float(tick.obs.t)
+        self._collect_followups(sweeper)
+        return super().next_command(tick, sweeper)
 
-        if self._mode == "moving":
-            if new_contact:
-                self.stats["contacts"] += 1
-                self._queue.clear()
-                self._retreats = 0
-                if self._start_backoff(q, self.backoff):
-                    return self._send_backoff()
-                self._mode = "idle"
-            elif tick.update.localized and not self._rest_valid(q):
-                self.stats["replans"] += 1
-                self._queue.clear()
-                self._mode = "idle"
-            elif not tick.path_done:
-                return None
-            elif self._queue:
-                return self._send()
-            else:
-                self._mode = "idle"
-        if self._mode == "backoff":
-            if not tick.path_done:
-                return None
-            if self._queue:
-                return self._send()
-            self._mode, self._settle = "settle", 0
-        if self._mode == "settle":
-            # let the finger spring back and the detector release before planning;
-            # while it holds on, retreat farther along the way the arm came
-            self._settle += 1
-            if tick.in_contact and self._settle > 24 and self._retreats < 4:
-                self._retreats += 1
-                if self._start_backoff(q, self.backoff * (1 + self._retreats)):
-                    return self._send_backoff()
-            if tick.in_contact and self._settle < 120:
-                return None
-            self._mode = "idle"
-        # idle: a new query
-        if self._cooldown > 0:
-            self._cooldown -= 1
+    def _collect_followups(self, sweeper: Sweeper) -> None:
+        """Follow-up sites around every contact set localized since the last call."""
+        grid = sweeper.map.grid
+        for s in sweeper.sets_with(SetStatus.LOCALIZED):
+            if s.id in self._seen_sets:
+                continue
+            self._seen_sets.add(s.id)
+            n = s.normal
+            if n is None or not np.all(np.isfinite(n)) or s.size == 0:
+                continue
+            c = grid.centers(grid.unlinear(s.voxels)).mean(axis=0)
+            self._visited.append(c)
+            for site in self._sites_around(c, np.asarray(n, dtype=np.float64)):
+                self._followups.append(site)
+        if len(self._followups) > self.follow_limit:
+            self._followups = self._followups[-self.follow_limit:]
+
+    def _sites_around(self, c: NDArray[np.float64], n: NDArray[np.float64]) -> list[_Site]:
+        """Sites ``follow_step`` from contact ``c`` along the tangent plane of normal ``n``."""
+        step = self.follow_step
+        if n[2] > 0.7:  # a face looking up: probe it from above, as the top sites
+            tangents = [np.array([1.0, 0, 0]), np.array([-1.0, 0, 0]),
+                        np.array([0, 1.0, 0]), np.array([0, -1.0, 0])]  # fmt: skip
+            d, top = -_Z, True
+        else:
+            h = n.copy()
+            h[2] = 0.0
+            if np.linalg.norm(h) < 1e-6:
+                return []  # looking down: nothing the tilted finger can approach
+            h /= np.linalg.norm(h)
+            side = np.array([-h[1], h[0], 0.0])
+            tangents = [side, -side, _Z, -_Z]
+            d, top = -h, False
+        out = []
+        face_axis = int(np.argmax(np.abs(n)))
+        inset = self.follow_inset
+        for t in tangents:
+            p = c + step * t
+            along = [a for a in range(3) if a != face_axis]
+            if any(p[a] < self._lo[a] + inset or p[a] > self._hi[a] - inset for a in along):
+                continue  # off the face of the object's box: an edge would meet the tip
+            if not top and p[2] < self._lo[2] + 0.5 * step:
+                continue  # too near the table for the tilted tip
+            if any(np.linalg.norm(p - v) < 0.6 * step for v in self._visited):
+                continue
+            out.append(_Site(p, d, top))
+        return out
+
+    # ------------------------------------------------------------------ decisions
+    def _next_probe(self) -> list[_Segment] | None:
+        """Solve a few candidate probes, score them with the cost, run the cheapest."""
+        if self._idle > 0:  # nothing was feasible a moment ago: wait before asking again
+            self._idle -= 1
             return None
-        if self._narrowing:
-            self._close_stuck_sets(sweeper, tick.obs.t)
-        for s in sweeper.sets_with(SetStatus.OPEN):
-            self._sizes.setdefault(s.id, s.size)
-        _, check = self._snapshot()
-        if not check.is_valid(q):
-            self.stats["invalid_start"] += 1
-            if self._start_backoff(q, 2 * self.backoff):
-                return self._send_backoff()
+        t0 = time.perf_counter()
+        self.stats["decisions"] += 1
+        self._close_stuck_sets()
+        pool: list[tuple[str, _Site, _Variant, int | None]] = []
+        if self._last_touched:
+            pool += [("variant", s, v, None) for s, v in self._variants_left]
+        pool += [("followup", s, _Variant(0.0, 0.0), None) for s in reversed(self._followups)]
+        pool += [("prior", self._sites_list[i], _Variant(0.0, 0.0), i) for i in self._prior]
+        context = self._cost_context()
+        pool = self._preselect(context, pool)
+        solved: list[tuple[str, _Site, _Variant, int | None, list[_Segment], Any]] = []
+        for kind, site, var, idx in pool:
+            if len(solved) >= self.n_candidates:
+                break
+            plan = self._plan_probe(site, var)
+            if plan is None:
+                self._drop(kind, site, var, idx)
+                continue
+            solved.append((kind, site, var, idx, plan, self._probe_frame))
+        if not solved:
+            self.stats["no_candidate"] += 1
+            self.planning_times.append(time.perf_counter() - t0)
+            self._idle = self.idle_ticks
             return None
-        path = self._query(q, sweeper)
-        if path is None or not self._queue:
-            self._cooldown = self.cooldown_ticks
+        scores = [self._score(context, c[4]) for c in solved]
+        kind, site, var, idx, plan, frame = solved[int(np.argmin(scores))]
+        self._probe_frame = frame  # the chosen probe's frame (solving others overwrote it)
+        self._drop(kind, site, var, idx)
+        if kind != "variant":
+            self._variants_left = [(site, v) for v in self._variants()[1:]]
+        self._last_touched = False
+        self.stats[kind + ("s" if kind != "prior" else "")] += 1
+        plan = self._ompl_transfer(context, plan)
+        self.stats["paths"] += 1
+        self._probes_run += 1
+        self.planning_times.append(time.perf_counter() - t0)
+        return plan
+
+    def _preselect(self, context: CostContext | None,
+                   pool: list[tuple[str, _Site, _Variant, int | None]]
+                   ) -> list[tuple[str, _Site, _Variant, int | None]]:
+        """Put last the candidates whose start the cost forbids (density >= ``forbidden``).
+
+        One IK per candidate (the probe's start pose) is cheap next to solving its
+        whole motion, so up to ``screen`` candidates are screened before the first
+        few in pool order are solved: a cost that rules out a region (a density of
+        ``forbidden`` or more there) keeps every probe that starts in it for last.
+        Candidates whose start has no IK solution go last too.
+        """
+        if context is None or not pool:
+            return pool
+        head, tail = pool[: self.screen], pool[self.screen:]
+        kin = self._ctx.kinematics  # type: ignore[union-attr]
+        qs, where = [], []
+        for i, (_, site, var, _) in enumerate(head):
+            line = self._probe_line(site, var)
+            if line is None:
+                continue
+            ik = kin.ik(self._ctx.finger.DISTAL, line[0], self._q_ref)  # type: ignore[union-attr]
+            if ik.success:
+                qs.append(ik.q)
+                where.append(i)
+        density = np.full(len(head), np.inf)
+        if qs:
+            self.cost.bind(context)
+            density[where] = self.cost.checked_density(StateBatch(np.asarray(qs), context))
+        ok = density < self.forbidden
+        return [c for c, k in zip(head, ok, strict=True) if k] + [
+            c for c, k in zip(head, ok, strict=True) if not k] + tail
+
+    def _drop(self, kind: str, site: _Site, var: _Variant, idx: int | None) -> None:
+        if kind == "prior" and idx is not None and idx in self._prior:
+            self._prior.remove(idx)
+        elif kind == "followup":  # by identity: sites hold arrays
+            self._followups = [f for f in self._followups if f is not site]
+        elif kind == "variant":
+            self._variants_left = [
+                (s, v) for s, v in self._variants_left if not (s is site and v == var)
+            ]
+
+    def _on_contact(self, seg: _Segment, q: NDArray, obs: Observation) -> JointPath:
+        if seg.kind == "approach":
+            self._last_touched = True
+        return super()._on_contact(seg, q, obs)
+
+    def _close_stuck_sets(self) -> None:
+        """Close as bounding surfaces the open sets no probe has narrowed for a while.
+
+        A set that kept its size over ``max_attempts`` decisions in a row (every
+        probe chosen meanwhile, its own site's rolls and shifts included, left it
+        as it was) is ended as a bounding surface (Algorithm 1, 7B).
+        """
+        sw = self._sweeper
+        if sw is None:
+            return
+        for s in sw.sets_with(SetStatus.OPEN):
+            size, count = self._stale.get(s.id, (-1, 0))
+            count = count + 1 if size == s.size else 0
+            self._stale[s.id] = (s.size, count)
+            if count >= self.max_attempts:
+                sw.close_bounding(s.id, self._t_now)
+                self.stats["bounding"] += 1
+
+    # ------------------------------------------------------------------ cost and OMPL
+    def _cost_context(self) -> CostContext | None:
+        if self._view is None or self._planner is None:
             return None
-        self._mode = "moving"
-        return self._send()
+        snap = MapSnapshot.of(self._view)
+        return CostContext.of(self._planner.checker(snap, self.validity))
 
-    def _start_backoff(self, q: NDArray[np.float64], distance: float) -> bool:
-        """Queue a retreat of ``distance`` [m] along the way the arm came; False if none."""
-        back = self._backoff_path(q, distance)
-        self._queue.clear()
-        if back is None or not len(back):
-            return False
-        self._mode = "backoff"
-        self._backoff_waypoints = back
-        return True
+    def _score(self, context: CostContext | None, plan: list[_Segment]) -> float:
+        """The cost plug-in integrated along the whole motion of a probe."""
+        if context is None:
+            return 0.0
+        path = np.concatenate([self._q_ref[None, :], *(s.waypoints for s in plan)])
+        self.cost.bind(context)
+        return float(path_cost(self.cost, context, path, self.cost_resolution))
 
-    def _send_backoff(self) -> JointPath:
-        """The retreat as one command (it retraces states the arm has just been in)."""
-        ctx = self._ctx
-        assert ctx is not None
-        return JointPath(self._backoff_waypoints, max_velocity=0.5 * ctx.max_joint_velocity,
-                         max_acceleration=self.max_acceleration)
+    def _ompl_transfer(self, context: CostContext | None, plan: list[_Segment]
+                       ) -> list[_Segment]:
+        """Replace the Cartesian transfer with an OMPL path when one is found and clear."""
+        planner = self._planner
+        if context is None or planner is None or len(plan) < 2:
+            return plan
+        q_goal = plan[-1].waypoints[0]
+        try:
+            result = planner.plan(
+                context.snapshot, self._q_ref, q_goal[None, :], self.cost,
+                PlannerOptions(planner=self.planner_name, time_budget=self.plan_time,
+                               seed=self._seed, validity=self.validity))  # fmt: skip
+        except PlannersError:
+            self.stats["ompl_failed"] += 1
+            return plan
+        if not result.found or not self._path_clear(result.path):
+            self.stats["ompl_failed"] += 1
+            return plan
+        self.stats["ompl_paths"] += 1
+        return [_Segment(result.path[1:], self._v_fast, False), plan[-1]]
 
-    def _rest_valid(self, q: NDArray[np.float64]) -> bool:
-        """Whether the rest of the queued path is valid under the map now."""
-        _, check = self._snapshot()
-        rest = np.asarray([q, *(w for w, _ in self._queue)])
-        return check.check_path(rest)
+    def _path_clear(self, path: NDArray[np.float64]) -> bool:
+        """Every joint-space piece of ``path`` passes the transfer clearance checks."""
+        return all(self._joint_line_ok(a, b) for a, b in itertools.pairwise(path))
 
     def describe(self) -> dict[str, object]:  # noqa: D102
-        return {
+        d = super().describe()
+        d.update({
             "name": self.name, "cost": self.cost.describe(), "planner": self.planner_name,
-            "plan_time": self.plan_time, "goal_time": self.goal_time, "goals": self.n_goals,
-            "probe_speed": self.probe_speed,
-            "depth": self.depth, "backoff": self.backoff, "max_attempts": self.max_attempts,
+            "plan_time": self.plan_time, "candidates": self.n_candidates,
+            "follow_step": self.follow_step, "max_attempts": self.max_attempts,
             "stats": dict(getattr(self, "stats", {})),
-        }  # fmt: skip
+        })  # fmt: skip
+        return d

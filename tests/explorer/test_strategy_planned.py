@@ -19,12 +19,9 @@ import pytest
 from explorer.episode import EpisodeConfig, EpisodeResult, run_episode
 from explorer.strategies import make_strategy
 from explorer.strategies.planned import DEFAULT_COST, PlannedStrategy
-from explorer.strategies.planned_goals import frontier_with_outside, probe_poses
 from planners.exceptions import UnknownPlannerError
-from planners.map_view import EMPTY, UNEXPLORED, MapSnapshot
 from robots.finger import FingerSpec
 from robots.kinematics import FingerArmKinematics
-from robots.shapes import Box
 
 REF = "explorer.strategies.planned:PlannedStrategy"
 BOX = {"kind": "box", "size": [0.06, 0.04, 0.08]}
@@ -51,48 +48,81 @@ def test_unknown_planner_fails_at_construction() -> None:
         PlannedStrategy(planner="rrt")
 
 
-def _snapshot(states: np.ndarray) -> MapSnapshot:
-    class View:
-        resolution = 0.002
-        origin = np.array([0.44, -0.06, 0.0])
-        shape = states.shape
+def _ready_strategy() -> PlannedStrategy:
+    """A planned strategy reset on the default box's episode (no simulation stepped)."""
+    from explorer.episode import EpisodeRuntime
 
-        def dense_states(self) -> np.ndarray:
-            return states
-
-        def open_set_points(self) -> np.ndarray:
-            return np.empty((0, 3))
-
-    return MapSnapshot.of(View())
+    s = PlannedStrategy()
+    rt = EpisodeRuntime(EpisodeConfig(object=BOX, strategy=REF, budget=1.0))
+    try:
+        s.reset(rt.context, rt.first)
+    finally:
+        rt.close()
+    return s
 
 
-def test_frontier_counts_outside_as_free_but_not_the_table() -> None:
-    states = np.full((10, 8, 6), UNEXPLORED, dtype=np.uint8)
-    ijk, n = frontier_with_outside(states)
-    on_boundary = ((ijk[:, 0] == 0) | (ijk[:, 0] == 9) | (ijk[:, 1] == 0) | (ijk[:, 1] == 7)
-                   | (ijk[:, 2] == 5))
-    assert on_boundary.all()  # the bottom layer touches only the table
-    assert len(ijk) == 10 * 8 * 6 - 8 * 6 * 5
-    top = ijk[:, 2] == 5
-    assert np.all(n[top & (ijk[:, 0] == 4) & (ijk[:, 1] == 4)] == [0.0, 0.0, -1.0])
-    states[:, :, 3:] = EMPTY  # the upper half swept: the frontier moves down into the grid
-    ijk, n = frontier_with_outside(states)
-    assert np.all(ijk[:, 2] <= 2) and np.any(ijk[:, 2] == 2)
+def test_follow_up_sites_lie_on_the_tangent_plane_and_face_the_surface() -> None:
+    s = _ready_strategy()
+    c = np.array([0.53, 0.0, 0.05])
+    sites = s._sites_around(c, np.array([1.0, 0.0, 0.0]))  # a face looking +x
+    assert len(sites) == 4
+    for site in sites:
+        assert np.allclose(site.d, [-1.0, 0.0, 0.0]) and not site.top
+        assert abs(site.p[0] - c[0]) < 1e-12  # on the tangent plane
+        assert np.linalg.norm(site.p - c) == pytest.approx(s.follow_step)
+    top = s._sites_around(np.array([0.5, 0.0, 0.08]), np.array([0.0, 0.0, 1.0]))
+    assert len(top) == 4 and all(t.top and np.allclose(t.d, [0, 0, -1]) for t in top)
+    assert s._sites_around(c, np.array([0.0, 0.0, -1.0])) == []  # facing down: unreachable
+    s._visited.append(c + s.follow_step * np.array([0.0, 1.0, 0.0]))
+    assert len(s._sites_around(c, np.array([1.0, 0.0, 0.0]))) == 3  # a visited one is skipped
 
 
-def test_probe_poses_are_seeded_and_reach_past_the_frontier() -> None:
-    snap = _snapshot(np.full((70, 60, 60), UNEXPLORED, dtype=np.uint8))
-    distal = Box((0.02, 0.02, 0.06))
-    centre = snap.origin + 0.5 * np.array(snap.shape) * snap.resolution
-    a = probe_poses(snap, distal, np.random.default_rng(4), centre)
-    b = probe_poses(snap, distal, np.random.default_rng(4), centre)
-    assert len(a) == len(b) > 0
-    for pa, pb in zip(a, b, strict=True):
-        assert np.array_equal(pa.pose, pb.pose)
-        axis = pa.pose[:3, 2]
-        assert axis[2] < 0.0  # the finger points down
-        tip = pa.pose[:3, 3] + 0.03 * axis
-        assert np.linalg.norm(tip - pa.target) == pytest.approx(0.025, abs=1e-9)
+def test_the_cost_plug_in_ranks_the_probes() -> None:
+    """Scores are the cost integrated along each probe's motion: a forbidding cost flips them."""
+    from explorer.planning_view import SweeperMapView
+    from explorer.sweeper import Sweeper
+    from explorer.voxel_map import VoxelMap
+    from planners.costs import parse_cost
+
+    s = _ready_strategy()
+    vmap = VoxelMap.from_bounds(s._ctx.target_lo, s._ctx.target_hi, 0.002)
+    sw = Sweeper(vmap, dict(s._ctx.finger.shapes), list(s._ctx.finger.SENSING_LINKS))
+    s._view, s._sweeper = SweeperMapView(sw), sw
+    plans = [p for p in (s._plan_probe(s._sites_list[i], s._variants()[0])
+                         for i in range(len(s._sites_list))) if p is not None]
+    assert len(plans) >= 2
+    ctx = s._cost_context()
+    base = [s._score(ctx, p) for p in plans]
+    assert all(np.isfinite(base)) and all(b >= 0 for b in base)
+    # a cost that charges states whose distal link dips below a height some probes reach
+    import planners.costs as costs_mod
+    from planners.costs.base import StateBatch
+
+    def lowest(p):  # over the motion the score integrates, densely
+        q = np.concatenate([s._q_ref[None, :], *(w.waypoints for w in p)])
+        dense = [a + (b - a) * t for a, b in zip(q[:-1], q[1:], strict=True)
+                 for t in np.linspace(0.0, 1.0, 1 + int(np.ceil(np.abs(b - a).max() / 0.01)))]
+        return float(StateBatch(np.asarray(dense), ctx).distal_points[..., 2].min())
+
+    z_thr = float(np.median([lowest(p) for p in plans]))
+
+    class Low(costs_mod.CostFunction):
+        name = "low"
+
+        def density(self, batch):
+            return np.where((batch.distal_points[..., 2] < z_thr).any(axis=1), 100.0, 0.0)
+
+    s.cost = parse_cost("path_length=1")
+    plain = [s._score(ctx, p) for p in plans]
+    s.cost = costs_mod.WeightedSum([(1.0, parse_cost("path_length=1")), (1.0, Low())])
+    charged = [s._score(ctx, p) for p in plans]
+    lows = [i for i, p in enumerate(plans) if lowest(p) < z_thr]
+    assert lows and len(lows) < len(plans)
+    for i in range(len(plans)):
+        if i in lows:
+            assert charged[i] > plain[i] + 1.0
+        assert charged[i] >= plain[i] - 1e-9
+    assert int(np.argmin(charged)) not in lows  # the choice avoids the charged region
 
 
 @pytest.mark.slow

@@ -88,3 +88,19 @@ def test_options_are_validated():
     from planners.exceptions import OptionsError
     with pytest.raises(OptionsError):
         ValidityOptions(motion_resolution=0.0)
+
+
+def test_an_object_box_frees_the_unexplored_space_outside_it_for_rigid_links(planner):
+    from planners.bench import bench_start
+
+    start = bench_start(planner)
+    prox = planner.kinematics.link_poses(start)[planner.kinematics.spec.PROXIMAL][:3, 3]
+    view = DenseMapView((0.3, -0.2, 0.0), (0.7, 0.2, 0.4), 0.005, fill=0)  # all Unexplored
+    assert not planner.checker(view).is_valid(start)
+    # the object known to be in a box away from the arm: the rest is free for rigid links
+    far = ((0.60, 0.12, 0.0), (0.68, 0.19, 0.05))
+    assert planner.checker(view, ValidityOptions(object_box=far)).is_valid(start)
+    # a box around the proximal link: blocked again, and the link is named
+    near = (tuple(prox - 0.02), tuple(prox + 0.02))
+    reasons = planner.checker(view, ValidityOptions(object_box=near)).explain(start)
+    assert any("finger_proximal" in r for r in reasons)
