@@ -214,7 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument(
         "--strategy",
         default="scripted",
-        help="scripted | planned | random | random_probes | module:Class (default: scripted)",
+        help="scripted | planned | random | module:Class (default: scripted)",
     )
     r.add_argument("--cost", default=None, help="cost function(s) for planning strategies")
     r.add_argument("--budget", type=float, default=60.0, help="simulated seconds (default 60)")

@@ -21,7 +21,6 @@ ENTRY_POINT_GROUP = "space_sweeping.strategies"
 _BUILTIN = {
     "planned": "explorer.strategies.planned:PlannedStrategy",
     "random": "explorer.strategies.random_walk:RandomStrategy",
-    "random_probes": "explorer.strategies.random_probes:RandomProbesStrategy",
     "scripted": "explorer.strategies.scripted:ScriptedStrategy",
 }
 
