@@ -10,7 +10,9 @@ from __future__ import annotations
 import json
 import math
 import re
+import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -211,9 +213,28 @@ def progress_bar(total: float) -> tuple[Callable[[float], None], Callable[[], No
 def run_and_write(cfg: EpisodeConfig, out: Path | None, quiet: bool = False) -> tuple:
     """Run ``cfg`` with a progress bar, write the files; returns (result, files)."""
     update, close = progress_bar(cfg.budget) if not quiet else (None, lambda: None)
+    # Ctrl-C raises KeyboardInterrupt as usual, and is also remembered: code that
+    # swallows the exception (a JIT compiling at that moment, say) cannot lose it,
+    # because the loop's progress callback raises it again.
+    interrupted: list[int] = []
+
+    def on_sigint(signum: int, frame: object) -> None:
+        interrupted.append(signum)
+        raise KeyboardInterrupt
+
+    def progress(t: float) -> None:
+        if interrupted:
+            raise KeyboardInterrupt
+        if update is not None:
+            update(t)
+
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, on_sigint) if main else None
     try:
-        result = run_episode(cfg, progress=update)
+        result = run_episode(cfg, progress=progress)
     finally:
         close()
+        if main:
+            signal.signal(signal.SIGINT, previous)
     files = write_outputs(result, out or default_out_dir(cfg))
     return result, files

@@ -8,6 +8,7 @@ episode — are not bit-for-bit repeatable. Tests assert properties, never paths
 
 from __future__ import annotations
 
+import itertools
 import sys
 import textwrap
 from functools import cache
@@ -100,7 +101,7 @@ def test_the_cost_plug_in_ranks_the_probes() -> None:
 
     def lowest(p):  # over the motion the score integrates, densely
         q = np.concatenate([s._q_ref[None, :], *(w.waypoints for w in p)])
-        dense = [a + (b - a) * t for a, b in zip(q[:-1], q[1:], strict=True)
+        dense = [a + (b - a) * t for a, b in itertools.pairwise(q)
                  for t in np.linspace(0.0, 1.0, 1 + int(np.ceil(np.abs(b - a).max() / 0.01)))]
         return float(StateBatch(np.asarray(dense), ctx).distal_points[..., 2].min())
 
