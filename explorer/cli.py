@@ -7,7 +7,9 @@ Exit codes: 0 success, 2 bad input (one-line reason), 1 internal failure.
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import json
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -316,6 +318,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``explorer`` console script."""
+    if hasattr(signal, "SIGUSR1"):  # `kill -USR1 PID` prints every thread's stack
+        faulthandler.register(signal.SIGUSR1, all_threads=True)
     import_pybullet_quietly()
     from planners.exceptions import CostSpecError, UnknownNameError
     from planners.exceptions import OptionsError as PlannerOptionsError

@@ -136,7 +136,14 @@ def test_an_interrupted_run_leaves_no_file(tmp_path):
     assert started.wait(timeout=240), "".join(seen)
     time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=120)
+    try:
+        proc.wait(timeout=120)
+    except subprocess.TimeoutExpired:  # say where it hangs before failing
+        proc.send_signal(signal.SIGUSR1)
+        time.sleep(3.0)
+        proc.kill()
+        reader.join(timeout=10)
+        pytest.fail("no exit 120 s after SIGINT; stacks:\n" + "".join(seen)[-6000:])
     reader.join(timeout=10)
     err = "".join(seen)
     assert proc.returncode == 130, err
