@@ -210,11 +210,7 @@ class FrictionCone:
         samples = (c[:, None, :] + offsets[None, :, :]).reshape(-1, 3)
         sd = shape.signed_distance(samples)
         nrm = shape.normals(samples)
-        surface = samples - sd[:, None] * nrm
-        if to_reading is not None:
-            T = np.asarray(to_reading, dtype=np.float64)
-            surface = surface @ T[:3, :3].T + T[:3, 3]
-            nrm = nrm @ T[:3, :3].T
+        surface, nrm = _into(to_reading, samples - sd[:, None] * nrm, nrm)
         ok = self.admits(surface, nrm, reading)
         if reading.earlier is not None:
             ok &= steady(surface, nrm, reading.earlier, reading.motion_tolerance)
@@ -271,11 +267,7 @@ class FrictionCone:
                     nrm_list.append(sign[v] * (w / np.linalg.norm(w)))
         idx = np.concatenate(idx_list)
         nrm = np.concatenate(nrm_list)
-        pts = point[idx]
-        if to_reading is not None:
-            T = np.asarray(to_reading, dtype=np.float64)
-            pts = pts @ T[:3, :3].T + T[:3, 3]
-            nrm = nrm @ T[:3, :3].T
+        pts, nrm = _into(to_reading, point[idx], nrm)
         ok = self.admits(pts, nrm, reading)
         if reading.earlier is not None:
             # the same normal must also see no motion: |D . n| within the tolerance,
@@ -294,6 +286,15 @@ class FrictionCone:
         out = np.zeros(len(c), dtype=bool)
         out[idx[ok]] = True
         return out
+
+
+def _into(T: NDArray[np.float64] | None, points: NDArray[np.float64],
+          normals: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Points and normals mapped by the transform ``T`` (4x4; None: unchanged)."""
+    if T is None:
+        return points, normals
+    M = np.asarray(T, dtype=np.float64)
+    return points @ M[:3, :3].T + M[:3, 3], normals @ M[:3, :3].T
 
 
 @nb.njit(cache=True)
