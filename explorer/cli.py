@@ -318,8 +318,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``explorer`` console script."""
-    if hasattr(signal, "SIGUSR1"):  # `kill -USR1 PID` prints every thread's stack
-        faulthandler.register(signal.SIGUSR1, all_threads=True)
+    if hasattr(signal, "SIGUSR1") and sys.__stderr__ is not None:
+        try:  # `kill -USR1 PID` prints every thread's stack to the real stderr
+            faulthandler.register(signal.SIGUSR1, file=sys.__stderr__, all_threads=True)
+        except (OSError, ValueError):  # no file descriptor behind stderr: go without
+            pass
     import_pybullet_quietly()
     from planners.exceptions import CostSpecError, UnknownNameError
     from planners.exceptions import OptionsError as PlannerOptionsError
