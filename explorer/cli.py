@@ -215,8 +215,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--scale", type=float, default=1.0, help="mesh/primitive scale factor")
     r.add_argument(
         "--strategy",
-        default="scripted",
-        help="scripted | planned | random | module:Class (default: scripted)",
+        default="planned",
+        help="planned | scripted | random | module:Class (default: planned)",
     )
     r.add_argument("--cost", default=None, help="cost function(s) for planning strategies")
     r.add_argument("--budget", type=float, default=60.0, help="simulated seconds (default 60)")

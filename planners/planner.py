@@ -62,6 +62,10 @@ class PlannerOptions:
         goal_threshold: distance [rad] within which a state counts as a goal.
         range: longest edge [rad] the planner adds (None: OMPL's default).
         validity: map, table and self-collision checking options.
+        max_checks: optional cap on how often the planner asks whether to stop (about
+            once per iteration). A query that ends on this cap, not on the clock, is
+            repeatable: with the same process-wide seed and the same queries before
+            it, it returns the same path. ``time_budget`` stays a backstop.
     """
 
     planner: str = DEFAULT
@@ -71,6 +75,7 @@ class PlannerOptions:
     goal_threshold: float = 1e-3
     range: float | None = 1.0
     validity: ValidityOptions = field(default_factory=ValidityOptions)
+    max_checks: int | None = None
 
     def __post_init__(self) -> None:
         algorithm(self.planner)  # unknown names fail here, listing the available ones
@@ -82,6 +87,9 @@ class PlannerOptions:
             raise OptionsError("seed", self.seed, "an integer >= 1")
         if self.range is not None and not self.range > 0.0:
             raise OptionsError("range", self.range, "None or > 0 [rad]")
+        if self.max_checks is not None and not (
+                isinstance(self.max_checks, int) and self.max_checks >= 1):
+            raise OptionsError("max_checks", self.max_checks, "None or an integer >= 1")
 
 
 @dataclass(frozen=True, eq=False)
@@ -211,8 +219,15 @@ class JointSpacePlanner:
         setup_time = time.perf_counter() - t0
 
         deadline = time.perf_counter() + opts.time_budget
-        ptc = ob.PlannerTerminationCondition(
-            lambda: objective.error is not None or time.perf_counter() >= deadline)
+        checks = [0]
+        cap = opts.max_checks
+
+        def stop() -> bool:
+            checks[0] += 1
+            return (objective.error is not None or time.perf_counter() >= deadline
+                    or (cap is not None and checks[0] > cap))
+
+        ptc = ob.PlannerTerminationCondition(stop)
         t1 = time.perf_counter()
         status = planner.solve(ptc)
         planning_time = time.perf_counter() - t1
@@ -240,7 +255,7 @@ class JointSpacePlanner:
             "ompl_seed": seed, "status": str(status), "checked_states": check.checked_states,
             "cost_calls": objective.calls, "setup_time": setup_time,
             "valid_goals": len(valid_goals), "cost": cost_fn.describe(),
-            "direct_fallback": fallback,
+            "direct_fallback": fallback, "termination_checks": checks[0],
         }
         return PlanResult(found, path, value, planning_time, algo.name, goal_index,
                           MappingProxyType(extras))

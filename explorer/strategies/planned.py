@@ -33,8 +33,10 @@ object's box), and **plans which probe comes next and how the arm gets there**:
   (Algorithm 1, 7B).
 
 ``planning_times`` holds the wall time [s] of every decision (candidate IK,
-scoring and OMPL together), reported as ``planning_time_p50_s``. The strategy
-never reads ground truth.
+scoring and OMPL together), reported as ``planning_time_p50_s``. Each OMPL
+query ends after ``plan_checks`` iterations (``plan_time`` is only a backstop),
+so an episode in a fresh process repeats byte for byte from its seed. The
+strategy never reads ground truth.
 """
 
 from __future__ import annotations
@@ -73,7 +75,10 @@ class PlannedStrategy(ScriptedStrategy):
         cost: ``--cost`` spec, a weighted sum of registered or ``module:Class`` cost
             functions (default :data:`DEFAULT_COST`).
         planner: OMPL planner name for the transfers.
-        plan_time: OMPL wall-clock budget [s] per transfer query.
+        plan_time: OMPL wall-clock budget [s] per transfer query, a backstop: a query
+            normally ends after ``plan_checks`` iterations, so an episode repeats
+            exactly from its seed in a fresh process (OMPL seeds once per process).
+        plan_checks: iterations (termination checks) per transfer query.
         candidates: most candidate probes solved and scored per decision.
         follow_step: distance [m] from a localized contact to its follow-up sites.
         follow_limit: most follow-up sites waiting at once (the newest are kept).
@@ -91,7 +96,8 @@ class PlannedStrategy(ScriptedStrategy):
         self,
         cost: str | None = None,
         planner: str = "rrtstar",
-        plan_time: float = 0.25,
+        plan_time: float = 3.0,
+        plan_checks: int = 15,
         candidates: int = 6,
         follow_step: float = 0.014,
         follow_limit: int = 24,
@@ -105,6 +111,7 @@ class PlannedStrategy(ScriptedStrategy):
         self.cost = parse_cost(self.cost_spec)
         self.planner_name = planner
         self.plan_time = float(plan_time)
+        self.plan_checks = int(plan_checks)
         self.n_candidates = int(candidates)
         self.follow_step = float(follow_step)
         self.follow_limit = int(follow_limit)
@@ -343,7 +350,8 @@ class PlannedStrategy(ScriptedStrategy):
             result = planner.plan(
                 context.snapshot, self._q_ref, q_goal[None, :], self.cost,
                 PlannerOptions(planner=self.planner_name, time_budget=self.plan_time,
-                               seed=self._seed, validity=self.validity))  # fmt: skip
+                               seed=self._seed, validity=self.validity,
+                               max_checks=self.plan_checks))  # fmt: skip
         except PlannersError:
             self.stats["ompl_failed"] += 1
             return plan
@@ -361,7 +369,8 @@ class PlannedStrategy(ScriptedStrategy):
         d = super().describe()
         d.update({
             "name": self.name, "cost": self.cost.describe(), "planner": self.planner_name,
-            "plan_time": self.plan_time, "candidates": self.n_candidates,
+            "plan_time": self.plan_time, "plan_checks": self.plan_checks,
+            "candidates": self.n_candidates,
             "follow_step": self.follow_step, "max_attempts": self.max_attempts,
             "stats": dict(getattr(self, "stats", {})),
         })  # fmt: skip

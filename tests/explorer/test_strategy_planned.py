@@ -1,9 +1,10 @@
 """The ``planned`` strategy: safety properties on short episodes, goals, and a cost plug-in.
 
-What holds for determinism: goal poses (probes, narrowing poses, IK) are seeded from
-the episode's generator and repeat exactly; OMPL's own random numbers are seeded once
-per process and BIT* is cut off by a wall-clock budget, so paths — and with them the
-episode — are not bit-for-bit repeatable. Tests assert properties, never paths.
+What holds for determinism: candidates and IK are seeded from the episode's generator;
+OMPL's own random numbers are seeded once per process and each query ends after a fixed
+number of iterations, so an episode repeats byte for byte in a fresh process (tested
+through `explorer run`), but not as the second episode of one process. Other tests
+assert properties, never paths.
 """
 
 from __future__ import annotations
@@ -206,3 +207,22 @@ def test_cost_from_a_separate_file_keeps_the_finger_out_of_a_region(tmp_path: Pa
     assert inside.mean() == 0.0
     stats = r.strategy["stats"]
     assert isinstance(stats, dict) and stats["paths"] >= 2
+
+
+@pytest.mark.slow
+def test_the_default_run_repeats_byte_for_byte_from_its_seed(tmp_path: Path) -> None:
+    """`explorer run` (planned, OMPL included) twice in fresh processes: the same map.npz."""
+    import subprocess
+
+    outs = [tmp_path / "a", tmp_path / "b"]
+    for out in outs:
+        subprocess.run([sys.executable, "-m", "explorer.cli", "run", "--budget", "12",
+                        "--seed", "2", "--quiet", "--out", str(out)],
+                       check=True, capture_output=True, text=True)  # fmt: skip
+    a, b = ((o / "map.npz").read_bytes() for o in outs)
+    assert a == b
+    import json
+
+    ep = json.loads((outs[0] / "episode.json").read_text())
+    assert ep["config"]["strategy"] == "planned"
+    assert ep["strategy"]["stats"]["ompl_paths"] >= 1  # OMPL planned some of it

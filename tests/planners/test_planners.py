@@ -96,3 +96,23 @@ def test_same_seed_same_path_in_a_fresh_process():
                            check=True).stdout.split()[-2:] for _ in range(2)]
     assert runs[0] == runs[1]
     assert runs[0][0] == "7"
+
+
+@pytest.mark.slow
+def test_an_optimizing_query_capped_by_checks_repeats_in_a_fresh_process():
+    """RRT* would use its whole wall-clock budget; capped by checks, it repeats exactly."""
+    script = _SCRIPT.replace(
+        'PlannerOptions(planner="rrtconnect", seed=7, time_budget=5.0)',
+        'PlannerOptions(planner="rrtstar", seed=7, time_budget=30.0, max_checks=300)')
+    assert "max_checks=300" in script
+    runs = [subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                           check=True).stdout.split()[-2:] for _ in range(2)]
+    assert runs[0] == runs[1] and len(runs[0][1]) > 0
+
+
+def test_max_checks_is_validated():
+    from planners.exceptions import OptionsError
+
+    for bad in (0, -3, 2.5):
+        with pytest.raises(OptionsError):
+            PlannerOptions(max_checks=bad)  # type: ignore[arg-type]
