@@ -124,6 +124,8 @@ class PlannedStrategy(ScriptedStrategy):
         self.screen = 40
         #: a cost density at or above this marks a probe start the cost forbids
         self.forbidden = 100.0
+        #: joint step [rad] at which OMPL transfers are checked against the object's box
+        self.clear_step = 0.001
         self.validity = ValidityOptions()
         PlannerOptions(planner=planner, time_budget=self.plan_time)  # fail early on bad names
         self.planning_times: list[float] = []
@@ -362,8 +364,13 @@ class PlannedStrategy(ScriptedStrategy):
         return [_Segment(result.path[1:], self._v_fast, False), plan[-1]]
 
     def _path_clear(self, path: NDArray[np.float64]) -> bool:
-        """Every joint-space piece of ``path`` passes the transfer clearance checks."""
-        return all(self._joint_line_ok(a, b) for a, b in itertools.pairwise(path))
+        """Every joint-space piece of ``path`` passes the transfer clearance checks.
+
+        Checked every ``clear_step`` [rad] of the largest joint motion, so that no
+        point of the finger moves more than about a millimetre between checks (OMPL
+        paths may pass close by the object's box).
+        """
+        return all(self._joint_line_ok(a, b, self.clear_step) for a, b in itertools.pairwise(path))
 
     def describe(self) -> dict[str, object]:  # noqa: D102
         d = super().describe()
