@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from explorer.contact_model import FrictionCone, finger_torque
+from explorer.contact_model import FrictionCone, TorqueReading, finger_torque
 from explorer.detector import ContactDetector, DetectorOptions
 from explorer.exceptions import InvalidInputError
 from explorer.metrics import Solid, map_metrics
@@ -27,7 +27,7 @@ from explorer.voxel_map import VoxelMap
 from robots.kinematics import FingerArmKinematics
 from robots.poses import invert
 from sim.noise import NoiseModel, worst_case_link_error
-from sim.world import World, WorldOptions
+from sim.world import Observation, World, WorldOptions
 
 #: How far [m] pybullet lets a finger link sink into an object in contact, at most,
 #: within the finger's joint limits (measured: 0.06 mm; see sim's tests).
@@ -232,27 +232,39 @@ class EpisodeRuntime:
         contact = self.detector.update(obs.finger_angles, obs.t)
         torque = None
         if self.config.friction_cone is not None:
-            spec = self.world.spec
-            self._recent.append((poses[spec.DISTAL], self.detector.magnitude))
-        if contact and self.config.friction_cone is not None:
-            torque = finger_torque(
-                obs.finger_angles,
-                spec.stiffness,
-                poses[spec.DISTAL],
-                self._distal_shape_pose,
-                spec.distal_mass,
-                self.options.gravity,
-            )
-            recent = self._recent
-            if len(recent) == recent.maxlen and all(m >= self._steady_level for _, m in recent):
-                T_now = poses[spec.DISTAL]
-                torque = replace(
-                    torque,
-                    earlier=invert(T_now) @ recent[0][0],
-                    motion_tolerance=self._motion_tolerance,
-                )
+            torque = self._torque_reading(obs, poses, contact)
         update = self.sweeper.update(poses, contact, obs.t, torque)
         return Tick(obs, contact, update, self.world.path_done)
+
+    def _torque_reading(
+        self, obs: Observation, poses: Mapping[str, NDArray[np.float64]], contact: bool
+    ) -> TorqueReading | None:
+        """Record the distal link's pose and deflection; in contact, the torque reading.
+
+        The reading carries the pose of ``STEADY_WINDOW`` ago (for the motion test)
+        when the deflection stayed above half the threshold all that while.
+        """
+        spec = self.world.spec
+        T_now = poses[spec.DISTAL]
+        recent = self._recent
+        recent.append((T_now, self.detector.magnitude))
+        if not contact:
+            return None
+        torque = finger_torque(
+            obs.finger_angles,
+            spec.stiffness,
+            T_now,
+            self._distal_shape_pose,
+            spec.distal_mass,
+            self.options.gravity,
+        )
+        if len(recent) == recent.maxlen and all(m >= self._steady_level for _, m in recent):
+            torque = replace(
+                torque,
+                earlier=invert(T_now) @ recent[0][0],
+                motion_tolerance=self._motion_tolerance,
+            )
+        return torque
 
     def metrics(self) -> dict[str, Any]:
         """Ground-truth metrics of the map now, with the sweeper's counts (never for the agent)."""

@@ -141,12 +141,23 @@ class JointSpacePlanner:
                  geometry: ArmGeometry | None = None) -> None:
         self.kinematics = FingerArmKinematics() if kinematics is None else kinematics
         self.geometry = ArmGeometry(self.kinematics) if geometry is None else geometry
+        self._last_checker: ValidityChecker | None = None
 
     def checker(self, view: MapView | MapSnapshot,
                 options: ValidityOptions | None = None) -> ValidityChecker:
-        """The validity checker of a map (freezes it)."""
+        """The validity checker of a map (freezes it).
+
+        A snapshot is read-only, so the checker of the last snapshot and options
+        asked for is kept and given again: a caller that scores with a checker and
+        then plans on the same snapshot builds its distance fields once.
+        """
         snap = view if isinstance(view, MapSnapshot) else MapSnapshot.of(view)
-        return ValidityChecker(self.geometry, snap, options)
+        opts = ValidityOptions() if options is None else options
+        last = self._last_checker
+        if last is not None and last.snapshot is snap and last.options == opts:
+            return last
+        self._last_checker = ValidityChecker(self.geometry, snap, opts)
+        return self._last_checker
 
     def plan(self, view: MapView | MapSnapshot, start: ArrayLike, goals: ArrayLike,
              cost: CostFunction | None = None, options: PlannerOptions | None = None
@@ -169,6 +180,7 @@ class JointSpacePlanner:
         t0 = time.perf_counter()
         algo = algorithm(opts.planner)
         check = self.checker(view, opts.validity)
+        checked_before = check.checked_states
         q0 = np.asarray(start, dtype=np.float64).reshape(7)
         if not check.is_valid(q0):
             raise InvalidStateError("start", q0, check.explain(q0))
@@ -252,7 +264,8 @@ class JointSpacePlanner:
             path[-1] = G[goal_index]  # exactly the goal, not within the threshold
         value = path_cost(cost_fn, context, path, opts.cost_resolution) if found else math.inf
         extras = {
-            "ompl_seed": seed, "status": str(status), "checked_states": check.checked_states,
+            "ompl_seed": seed, "status": str(status),
+            "checked_states": check.checked_states - checked_before,
             "cost_calls": objective.calls, "setup_time": setup_time,
             "valid_goals": len(valid_goals), "cost": cost_fn.describe(),
             "direct_fallback": fallback, "termination_checks": checks[0],

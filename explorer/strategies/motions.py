@@ -64,6 +64,10 @@ class Clearance:
         object.__setattr__(self, "_centres", np.array([c for c, _ in self._obbs]))  # type: ignore[attr-defined]
         object.__setattr__(self, "_halves", np.array([h for _, h in self._obbs]))  # type: ignore[attr-defined]
         object.__setattr__(self, "_table_mask", np.array(self._table_checked))  # type: ignore[attr-defined]
+        # the object's box grown by the clearance, and the lowest height allowed
+        object.__setattr__(self, "_box_centre", 0.5 * (self.hi + self.lo))
+        object.__setattr__(self, "_box_half", 0.5 * (self.hi - self.lo) + self.clearance)
+        object.__setattr__(self, "_zmin", self.table_z + self.clearance)
         d_lo, d_hi = self.kin.spec.distal.local_bounds()
         object.__setattr__(self, "_distal", _corners(d_lo, d_hi))
 
@@ -75,18 +79,15 @@ class Clearance:
         table by the separating-axis theorem.
         """
         poses = np.asarray(self.kin.rigid_body_poses(q, self._bodies))  # type: ignore[attr-defined]
-        half_box = 0.5 * (self.hi - self.lo) + self.clearance
-        centre_box = 0.5 * (self.hi + self.lo)
-        zmin = self.table_z + self.clearance
         return bool(_bodies_clear(poses, self._centres, self._halves,  # type: ignore[attr-defined]
-                                  self._table_mask, centre_box, half_box, zmin))  # type: ignore[attr-defined]
+                                  self._table_mask, self._box_centre,  # type: ignore[attr-defined]
+                                  self._box_half, self._zmin))  # type: ignore[attr-defined]
 
     def rigid_ok_reference(self, q: NDArray[np.float64]) -> bool:
         """Numpy twin of :meth:`rigid_ok`."""
         poses = self.kin.rigid_body_poses(q, self._bodies)  # type: ignore[attr-defined]
-        half_box = 0.5 * (self.hi - self.lo) + self.clearance
-        centre_box = 0.5 * (self.hi + self.lo)
-        zmin = self.table_z + self.clearance
+        centre_box, half_box = self._box_centre, self._box_half  # type: ignore[attr-defined]
+        zmin = self._zmin  # type: ignore[attr-defined]
         for T, (centre, half), check_table in zip(
             poses, self._obbs, self._table_checked, strict=True  # type: ignore[attr-defined]
         ):

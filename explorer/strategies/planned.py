@@ -232,12 +232,16 @@ class PlannedStrategy(ScriptedStrategy):
         pool += [("followup", s, _Variant(0.0, 0.0), None) for s in reversed(self._followups)]
         pool += [("prior", self._sites_list[i], _Variant(0.0, 0.0), i) for i in self._prior]
         context = self._cost_context()
-        pool = self._preselect(context, pool)
+        pool, starts = self._preselect(context, pool)
         solved: list[tuple[str, _Site, _Variant, int | None, list[_Segment], Any]] = []
-        for kind, site, var, idx in pool:
+        for entry in pool:
             if len(solved) >= self.n_candidates:
                 break
-            plan = self._plan_probe(site, var)
+            kind, site, var, idx = entry
+            screened = id(entry) in starts
+            q_start = starts.get(id(entry))
+            # a screened probe without a start configuration cannot be solved
+            plan = None if screened and q_start is None else self._plan_probe(site, var, q_start)
             if plan is None:
                 self._drop(kind, site, var, idx)
                 continue
@@ -263,35 +267,40 @@ class PlannedStrategy(ScriptedStrategy):
 
     def _preselect(self, context: CostContext | None,
                    pool: list[tuple[str, _Site, _Variant, int | None]]
-                   ) -> list[tuple[str, _Site, _Variant, int | None]]:
+                   ) -> tuple[list[tuple[str, _Site, _Variant, int | None]],
+                              dict[int, NDArray[np.float64] | None]]:
         """Put last the candidates whose start the cost forbids (density >= ``forbidden``).
 
         One IK per candidate (the probe's start pose) is cheap next to solving its
         whole motion, so up to ``screen`` candidates are screened before the first
         few in pool order are solved: a cost that rules out a region (a density of
         ``forbidden`` or more there) keeps every probe that starts in it for last.
-        Candidates whose start has no IK solution go last too.
+        Candidates whose start has no IK solution go last too. Returns the new
+        order and, by ``id`` of each screened pool entry, its start configuration
+        or None where it has none (the probes solved next reuse them).
         """
         if context is None or not pool:
-            return pool
+            return pool, {}
         head, tail = pool[: self.screen], pool[self.screen:]
         kin = self._ctx.kinematics  # type: ignore[union-attr]
-        qs, where = [], []
-        for i, (_, site, var, _) in enumerate(head):
+        starts: dict[int, NDArray[np.float64] | None] = {}
+        for entry in head:
+            _, site, var, _ = entry
             line = self._probe_line(site, var)
-            if line is None:
-                continue
-            ik = kin.ik(self._ctx.finger.DISTAL, line[0], self._q_ref)  # type: ignore[union-attr]
-            if ik.success:
-                qs.append(ik.q)
-                where.append(i)
+            ik = None if line is None else kin.ik(
+                self._ctx.finger.DISTAL, line[0], self._q_ref)  # type: ignore[union-attr]
+            starts[id(entry)] = ik.q if ik is not None and ik.success else None
         density = np.full(len(head), np.inf)
-        if qs:
+        found = [(i, q) for i, e in enumerate(head) if (q := starts[id(e)]) is not None]
+        if found:
             self.cost.bind(context)
-            density[where] = self.cost.checked_density(StateBatch(np.asarray(qs), context))
+            where = [i for i, _ in found]
+            qs = np.asarray([q for _, q in found])
+            density[where] = self.cost.checked_density(StateBatch(qs, context))
         ok = density < self.forbidden
-        return [c for c, k in zip(head, ok, strict=True) if k] + [
+        order = [c for c, k in zip(head, ok, strict=True) if k] + [
             c for c, k in zip(head, ok, strict=True) if not k] + tail
+        return order, starts
 
     def _drop(self, kind: str, site: _Site, var: _Variant, idx: int | None) -> None:
         if kind == "prior" and idx is not None and idx in self._prior:

@@ -278,7 +278,9 @@ class ScriptedStrategy(Strategy):
         return float(self._hi[2] + 0.01 + np.linalg.norm(hi - lo) / 2)
 
     # ------------------------------------------------------------------ planning
-    def _plan_probe(self, site: _Site, var: _Variant) -> list[_Segment] | None:
+    def _plan_probe(self, site: _Site, var: _Variant, q_start: NDArray | None = None
+                    ) -> list[_Segment] | None:
+        """Transfer and guarded approach of a probe; ``q_start``: its start's IK, if known."""
         ctx = self._ctx
         assert ctx is not None
         kin = ctx.kinematics
@@ -286,10 +288,12 @@ class ScriptedStrategy(Strategy):
         if line is None:
             return None
         T0, T1 = line
-        start_ik = kin.ik("finger_distal", T0, self._q_ref)
-        if not start_ik.success:
-            return None
-        approach = line_waypoints(kin, T0, T1, start_ik.q, self.approach_step)
+        if q_start is None:
+            start_ik = kin.ik(FingerSpec.DISTAL, T0, self._q_ref)
+            if not start_ik.success:
+                return None
+            q_start = start_ik.q
+        approach = line_waypoints(kin, T0, T1, q_start, self.approach_step)
         if approach is None or not self._clear.rigid_ok(approach[0]):
             return None
         n_ok = 1

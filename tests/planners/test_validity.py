@@ -104,3 +104,13 @@ def test_an_object_box_frees_the_unexplored_space_outside_it_for_rigid_links(pla
     near = (tuple(prox - 0.02), tuple(prox + 0.02))
     reasons = planner.checker(view, ValidityOptions(object_box=near)).explain(start)
     assert any("finger_proximal" in r for r in reasons)
+
+
+def test_the_checker_of_a_snapshot_is_built_once_per_options(planner, scene):
+    from planners.map_view import MapSnapshot
+
+    snap = MapSnapshot.of(scene)
+    a = planner.checker(snap)
+    assert planner.checker(snap, ValidityOptions()) is a  # same snapshot, equal options
+    assert planner.checker(snap, ValidityOptions(rigid_cell=0.01)) is not a
+    assert planner.checker(MapSnapshot.of(scene)) is not a  # another snapshot: its own fields
