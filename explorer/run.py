@@ -186,6 +186,12 @@ def summary(result: EpisodeResult, files: dict[str, Path]) -> str:
         v = result.metrics.get(k)
         s = "null" if v is None else (f"{v:.4g}" if isinstance(v, float) else str(v))
         lines.append(f"{k:<24} {s}")
+    if result.strategy.get("complete") is False:
+        lines.append(
+            f"note: the budget ended the {result.strategy.get('name')} strategy's plan early "
+            f"({result.strategy.get('probes_started')} of {result.strategy.get('probes_planned')} "
+            "probes and lines started); give it a longer --budget"
+        )
     lines.append(f"files: {', '.join(str(p) for p in files.values())}")
     return "\n".join(lines)
 

@@ -19,6 +19,7 @@ from explorer.strategies.base import DONE, Strategy, StrategyContext, Tick
 ENTRY_POINT_GROUP = "space_sweeping.strategies"
 
 _BUILTIN = {
+    "grasp": "explorer.strategies.grasp_prep:GraspPrepStrategy",
     "planned": "explorer.strategies.planned:PlannedStrategy",
     "random": "explorer.strategies.random_walk:RandomStrategy",
     "scripted": "explorer.strategies.scripted:ScriptedStrategy",

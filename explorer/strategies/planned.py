@@ -50,7 +50,7 @@ from numpy.typing import NDArray
 
 from explorer.contact_sets import SetStatus
 from explorer.planning_view import SweeperMapView
-from explorer.strategies.base import StrategyContext, Tick
+from explorer.strategies.base import StrategyContext, Tick, _Done
 from explorer.strategies.scripted import ScriptedStrategy, _Segment, _Site, _Variant
 from explorer.sweeper import Sweeper
 from planners.costs import parse_cost
@@ -161,7 +161,7 @@ class PlannedStrategy(ScriptedStrategy):
                       "bounding": 0}  # fmt: skip
 
     # ------------------------------------------------------------------ the loop
-    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | None:  # noqa: D102
+    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | _Done | None:  # noqa: D102
         if self._view is None:
             self._sweeper = sweeper
             self._view = SweeperMapView(sweeper)

@@ -34,7 +34,8 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from explorer.strategies.base import Strategy, StrategyContext, Tick
+from explorer.exceptions import InvalidInputError
+from explorer.strategies.base import Strategy, StrategyContext, Tick, _Done
 from explorer.strategies.motions import Clearance, distal_pose, line_waypoints
 from explorer.sweeper import Sweeper
 from robots.finger import FingerSpec, deflection_angle
@@ -42,15 +43,25 @@ from sim.control import JointPath
 from sim.world import Observation
 
 _Z = np.array([0.0, 0.0, 1.0])
+#: Side faces of the object's box: name -> (world axis, sign of the outward normal).
+_FACES: dict[str, tuple[int, float]] = {
+    "top": (2, 1.0), "-x": (0, -1.0), "+x": (0, 1.0), "-y": (1, -1.0), "+y": (1, 1.0),
+}
 
 
 @dataclass(frozen=True)
 class _Site:
-    """A point ``p`` [m] on the object's box and the unit approach direction ``d``."""
+    """A point ``p`` [m] on the object's box and the unit approach direction ``d``.
+
+    With ``end`` set, the site is a **clearing line** instead: the finger held
+    straight down, its tip run (guarded) from ``p`` to ``end`` [m] to sweep free
+    space; ``d`` is then the line's direction.
+    """
 
     p: NDArray[np.float64]
     d: NDArray[np.float64]
     top: bool
+    end: NDArray[np.float64] | None = None
 
 
 @dataclass(frozen=True)
@@ -120,6 +131,9 @@ class ScriptedStrategy(Strategy):
         side_columns: number of side sites across each side face.
         side_levels: heights of side sites, as fractions [-] of the box height
             from the top (clipped to what the clearance allows).
+        faces: the box's faces to visit, in order: ``top``, ``-x``, ``+x``,
+            ``-y``, ``+y`` (world axes). For a map meant for a parallel-jaw
+            grasp, opposite sides first (``("-y", "+y", "top")``).
         approach_step: waypoint spacing [m] of guarded approaches.
         transfer_step: waypoint spacing [m] of transfers.
         approach_velocity: joint speed limit [rad/s] of approaches (default:
@@ -162,6 +176,7 @@ class ScriptedStrategy(Strategy):
         backoff: float = 0.001,
         touch: float = 0.06,
         trailing: bool = True,
+        faces: tuple[str, ...] = ("top", "-x", "+y", "+x", "-y"),
     ) -> None:
         self.tilt = float(tilt)
         self.top_tilt = float(top_tilt)
@@ -185,6 +200,13 @@ class ScriptedStrategy(Strategy):
         self.backoff = float(backoff)
         self.touch = float(touch)
         self.trailing = bool(trailing)
+        faces = tuple(str(f) for f in faces)
+        unknown = sorted(set(faces) - set(_FACES))
+        if unknown or not faces or len(set(faces)) != len(faces):
+            raise InvalidInputError(
+                f"faces must be distinct names among {', '.join(_FACES)}, got {list(faces)}"
+            )
+        self.faces = faces
         self._touch_q: NDArray | None = None
         self._defl_now = self._defl0 = 0.0
         self._ctx: StrategyContext | None = None
@@ -202,8 +224,9 @@ class ScriptedStrategy(Strategy):
         self._v_fast = self.max_velocity or ctx.max_joint_velocity
         self._v_slow = self.approach_velocity or 0.5 * ctx.max_joint_velocity
         self._q_ref = np.asarray(obs.q_arm, dtype=np.float64).copy()
-        self._probes = [(i, v) for i, _ in enumerate(self._sites()) for v in self._variants()]
         self._sites_list = self._sites()
+        self._probes = [(i, v) for i, site in enumerate(self._sites_list)
+                        for v in (self._variants() if site.end is None else [_Variant(0.0, 0.0)])]
         self._next = 0
         self._site_ran = False
         self._plan: list[_Segment] = []
@@ -218,12 +241,17 @@ class ScriptedStrategy(Strategy):
         c = 0.5 * (lo + hi)
         sites: list[_Site] = []
         nx, ny = self.top_grid
-        for fx in _fractions(nx):
-            for fy in _fractions(ny):
-                p = np.array([lo[0] + fx * (hi[0] - lo[0]), lo[1] + fy * (hi[1] - lo[1]), hi[2]])
-                sites.append(_Site(p, -_Z, True))
         height = hi[2] - lo[2]
-        for axis, sign in ((0, -1.0), (1, 1.0), (0, 1.0), (1, -1.0)):
+        for face in self.faces:
+            if face == "top":
+                for fx in _fractions(nx):
+                    for fy in _fractions(ny):
+                        p = np.array(
+                            [lo[0] + fx * (hi[0] - lo[0]), lo[1] + fy * (hi[1] - lo[1]), hi[2]]
+                        )
+                        sites.append(_Site(p, -_Z, True))
+                continue
+            axis, sign = _FACES[face]
             n = np.zeros(3)
             n[axis] = sign
             other = 1 - axis
@@ -244,7 +272,10 @@ class ScriptedStrategy(Strategy):
     def _probe_line(self, site: _Site, var: _Variant) -> tuple[NDArray, NDArray] | None:
         """Start and end poses (distal shape frame) of a probe's approach."""
         d = site.d
-        if site.top:
+        if site.end is not None:
+            a = -_Z
+            e = np.cross(d, _Z) if abs(d[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+        elif site.top:
             h = site.p - 0.5 * (self._lo + self._hi)
             h[2] = 0.0
             h = h / np.linalg.norm(h) if np.linalg.norm(h) > 1e-6 else np.array([-1.0, 0.0, 0.0])
@@ -262,8 +293,8 @@ class ScriptedStrategy(Strategy):
         R = min((finger_rotation(a, e, self.psi + k * np.pi / 2) for k in range(4)),
                 key=lambda Rk: float(np.trace(Rk.T @ R_now)) * -1.0)
         p = site.p + var.side * e
-        t0 = p - self.standoff * d
-        t1 = p + self.depth * d
+        t0 = p - self.standoff * d if site.end is None else site.p
+        t1 = p + self.depth * d if site.end is None else site.end
         T0, T1 = np.eye(4), np.eye(4)
         T0[:3, :3] = T1[:3, :3] = R
         T0[:3, 3] = t0 - self._tip_offset * a
@@ -310,7 +341,8 @@ class ScriptedStrategy(Strategy):
         if transfer is None:
             return None
         self._probe_frame = (T0, site.d, e_axis(T0, site))
-        return [*transfer, _Segment(approach, self._v_slow, True, "approach")]
+        kind = "approach" if site.end is None else "clear"
+        return [*transfer, _Segment(approach, self._v_slow, True, kind)]
 
     def _plan_transfer(self, Tc: NDArray, Ts: NDArray, q_goal: NDArray) -> list[_Segment] | None:
         ctx = self._ctx
@@ -464,7 +496,7 @@ class ScriptedStrategy(Strategy):
         return JointPath(seg.waypoints, max_velocity=seg.velocity,
                          max_acceleration=self.max_acceleration)
 
-    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | None:  # noqa: D102
+    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | _Done | None:  # noqa: D102
         self._defl_now = deflection_angle(tick.obs.finger_angles)
         seg = self._current
         if seg is not None and seg.kind == "sweep" and not tick.in_contact and (
@@ -484,8 +516,10 @@ class ScriptedStrategy(Strategy):
                 self._plan.insert(0, nxt)
                 return None
             return self._send(nxt)
-        if seg is not None and seg.guarded:
-            # no contact on the whole approach: go back the way it came
+        if seg is not None and seg.guarded and (seg.kind != "clear" or not self._clear.distal_clear(
+                distal_pose(self._ctx.kinematics, seg.waypoints[-1]), 0.002)):  # type: ignore[union-attr]
+            # no contact on the whole approach: go back the way it came (a clearing
+            # line that ends close beside the object's box too)
             return self._send(_Segment(seg.waypoints[::-1], self._v_fast, False))
         plan = self._next_probe()
         if plan is None:
@@ -502,6 +536,7 @@ class ScriptedStrategy(Strategy):
             "psi": self.psi, "standoff": self.standoff, "depth": self.depth,
             "clearance": self.clearance, "top_grid": list(self.top_grid),
             "side_columns": self.side_columns, "side_levels": list(self.side_levels),
+            "faces": list(self.faces),
         }  # fmt: skip
 
 
