@@ -1,8 +1,8 @@
 """Grasp trials: the top-5 candidates on synthetic-sweep maps of the box and the cylinder succeed.
 
 The maps come from :func:`tests.explorer.test_grasps.synthetic_map` (exact
-non-penetrating finger poses through the real sweeper), not from episodes: the
-scripted strategy's episodes do not yet touch opposite faces (see the report).
+non-penetrating finger poses through the real sweeper). Grasps on the maps of
+closed-loop episodes are tested in :mod:`tests.explorer.test_strategy_grasp`.
 """
 
 from __future__ import annotations
