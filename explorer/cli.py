@@ -216,7 +216,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument(
         "--strategy",
         default="planned",
-        help="planned | scripted | random | module:Class (default: planned)",
+        help="planned | scripted | grasp | random | module:Class (default: planned; grasp "
+        "explores for a top-down Panda grasp and needs --budget 240)",
     )
     r.add_argument("--cost", default=None, help="cost function(s) for planning strategies")
     r.add_argument("--budget", type=float, default=60.0, help="simulated seconds (default 60)")

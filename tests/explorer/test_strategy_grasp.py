@@ -110,3 +110,25 @@ def test_grasps_on_a_grasp_episode_map_lie_in_empty_voxels_and_lift_the_object(
         len(cands), 5, report["success_rate"])
     written = json.loads((tmp_path / "grasps.json").read_text())
     assert [g["position"] for g in written] == [list(c.position) for c in cands]
+
+
+def test_a_budget_too_short_is_said_plainly() -> None:
+    from explorer.run import summary
+
+    result = run_episode(EpisodeConfig(object=OBJECTS["box"], strategy="grasp", budget=5.0))
+    assert result.strategy["complete"] is False
+    assert 0 < result.strategy["probes_started"] < result.strategy["probes_planned"]
+    note = [x for x in summary(result, {}).splitlines() if x.startswith("note:")]
+    assert len(note) == 1 and "--budget" in note[0]
+
+
+def test_scripted_faces_option_picks_the_faces_and_their_order() -> None:
+    cfg = EpisodeConfig(object=OBJECTS["box"], strategy="scripted", budget=1.0)
+    st = make_strategy("scripted", faces=("+y", "-y"))
+    with EpisodeRuntime(cfg) as rt:
+        st.reset(rt.context, rt.first)
+        normals = [tuple(np.round(-s.d, 6)) for s in st._sites_list]
+    half = len(normals) // 2
+    assert normals[:half] == [(0.0, 1.0, 0.0)] * half
+    assert normals[half:] == [(0.0, -1.0, 0.0)] * half
+    assert st.describe()["faces"] == ["+y", "-y"]
