@@ -517,6 +517,10 @@ def plan(
     elif pairs:
         msg = (f"no grasps: {pairs} antipodal pairs, but no hand pose passed the free-space "
                f"checks ({', '.join(f'{k}: {v}' for k, v in sorted(rejected.items()))})")
+    elif rejected.get("too wide"):
+        msg = (f"no grasps: the {rejected['too wide']} antipodal pairs among {len(surface)} "
+               f"surface points are all wider than the hand's "
+               f"{geometry.max_opening * 1e3:.0f} mm opening less twice the jaw clearance")
     else:
         msg = f"no grasps: no antipodal pair among {len(surface)} surface points"
     return GraspPlan(tuple(kept), tuple(surface), on_table, pairs, rejected, msg)
@@ -599,7 +603,9 @@ def _draw(cands: Sequence[GraspCandidate], path: Path, vmap: VoxelMap | None) ->
                     ms=3, lw=2 if rank == 0 else 1)
             ax.annotate("", (p[a], p[b]), (p[a] - z[a], p[b] - z[b]),
                         arrowprops={"arrowstyle": "->", "color": color})
+            ax.update_datalim([(p[a] - z[a], p[b] - z[b])])  # keep the arrow's tail in view
             ax.text(p[a], p[b], str(rank + 1), fontsize=7)
+        ax.autoscale_view()
         ax.set_title(title)
         ax.set_xlabel("x [m]")
         ax.set_ylabel(ylabel)

@@ -21,7 +21,7 @@ import pytest
 
 from explorer.exceptions import InvalidInputError, MapFormatError
 from explorer.grasps import GraspOptions, hand_regions, plan, plan_grasps, write_grasps
-from explorer.map_io import save_map
+from explorer.map_io import map_arrays, save_map
 from explorer.sweeper import Sweeper, SweeperOptions
 from explorer.voxel_map import State, VoxelMap
 from robots.poses import make_pose, rotation_about
@@ -235,6 +235,14 @@ def test_candidates_are_ranked_and_json_has_the_contract_fields(box_map, tmp_pat
     x, y, z, w = c.quaternion_xyzw
     Ry = np.array([2 * (x * y - z * w), 1 - 2 * (x * x + z * z), 2 * (y * z + x * w)])
     np.testing.assert_allclose(Ry, c.closing, atol=1e-9)
+
+
+def test_pairs_too_wide_for_the_hand_are_said_so(box_map):
+    vmap, sw = box_map
+    result = plan(vmap, GraspOptions(jaw_clearance=0.03), arrays=map_arrays(vmap, sw.sets))
+    assert result.candidates == () and result.pairs == 0
+    assert result.rejected["too wide"] > 0
+    assert "wider than the hand's 80 mm opening" in result.message
 
 
 def test_ranking_prefers_the_better_antipodal_pair(box_map):
