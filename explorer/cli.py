@@ -217,7 +217,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--strategy",
         default="planned",
         help="planned | scripted | grasp | random | module:Class (default: planned; grasp "
-        "explores for a top-down Panda grasp and needs --budget 240)",
+        "explores for a top-down Panda grasp and needs --budget 300)",
     )
     r.add_argument("--cost", default=None, help="cost function(s) for planning strategies")
     r.add_argument("--budget", type=float, default=60.0, help="simulated seconds (default 60)")

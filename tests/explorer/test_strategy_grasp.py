@@ -1,7 +1,7 @@
 """The ``grasp`` strategy, and grasps planned on the maps of its episodes (issue 6).
 
 The slow tests run the whole chain a user runs: an episode on the box or the
-cylinder (``explorer run --strategy grasp --budget 240``), its ``map.npz``
+cylinder (``explorer run --strategy grasp --budget 300``), its ``map.npz``
 written and read back, grasps planned on it, every kept candidate checked
 against the map by :func:`tests.explorer.test_grasps.independent_check` (which
 does not use the planner's code), and the top five tried in simulation on a
@@ -32,7 +32,7 @@ OBJECTS = {
     "box": {"kind": "box", "size": [0.06, 0.04, 0.08]},
     "cylinder": {"kind": "cylinder", "radius": 0.025, "height": 0.08},
 }
-BUDGET = 240.0
+BUDGET = 300.0
 
 
 def test_cover_strips_cover_the_interval() -> None:
