@@ -40,7 +40,7 @@ direction.
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -185,7 +185,7 @@ class GraspPlan:
         candidates: the kept grasps, best first.
         surface: the surface points used.
         skipped_table: localized sets skipped because they lie on the table.
-        pairs: antipodal pairs found.
+        pairs: antipodal pairs that fit the hand with both contacts on the pads.
         rejected: candidates rejected, by the check that failed.
         message: one plain sentence on the outcome.
     """
@@ -424,6 +424,81 @@ def _approach_frames(u: NDArray, angles: Sequence[float]) -> list[NDArray]:
     return out
 
 
+@dataclass(frozen=True)
+class HandPose:
+    """A hand pose on an antipodal pair of surface points, before any free-space check.
+
+    Attributes:
+        contacts: indices of the two surface points (in the list given).
+        rotation: hand orientation (columns x, y = closing, z = approach).
+        tcp: grasp centre [m] (world).
+        width: jaw opening before closing [m].
+        separation: distance [m] between the two surface points.
+        antipodality: how far inside the friction cone both normals are, in [0, 1].
+        centring: one less the contacts' offset across the pads over the pad's half width.
+        line_cos: cosine of the larger angle between a normal and the grasp line.
+    """
+
+    contacts: tuple[int, int]
+    rotation: NDArray[np.float64]
+    tcp: NDArray[np.float64]
+    width: float
+    separation: float
+    antipodality: float
+    centring: float
+    line_cos: float
+
+
+def hand_poses(
+    surface: Sequence[SurfacePoint],
+    options: GraspOptions,
+    geometry: PandaHandGeometry,
+    rejected: dict[str, int] | None = None,
+) -> Iterator[HandPose]:
+    """Every hand pose on an antipodal pair whose contacts lie on the pads, pair by pair.
+
+    Pairs too wide for the hand, and poses whose contacts miss the pads, are
+    counted in ``rejected`` (by reason). Nothing here reads the map: the
+    free-space checks are the caller's (:func:`plan`, or a strategy that wants to
+    know where a grasp will need free space).
+    """
+    opt = options
+    rejected = {} if rejected is None else rejected
+    cos_f = np.cos(opt.friction_angle)
+    pad_half_x = float(geometry.pad_half[0])
+    pad_half_z = float(geometry.pad_half[2])
+    pos = np.array([s.position for s in surface]).reshape(-1, 3)
+    nrm = np.array([s.normal for s in surface]).reshape(-1, 3)
+    for i in range(len(surface)):
+        for j in range(i + 1, len(surface)):
+            d = pos[j] - pos[i]
+            dist = float(np.linalg.norm(d))
+            if dist < 1e-9:
+                continue
+            u = d / dist
+            qa, qb = float(-nrm[i] @ u), float(nrm[j] @ u)
+            if min(qa, qb) < cos_f:
+                continue
+            width = dist + 2 * opt.jaw_clearance
+            if width > geometry.max_opening:
+                rejected["too wide"] = rejected.get("too wide", 0) + 1
+                continue
+            antipodal = (min(qa, qb) - cos_f) / (1.0 - cos_f)
+            mid = (pos[i] + pos[j]) / 2.0
+            for R in _approach_frames(u, opt.approach_angles):
+                for depth in opt.depth_offsets:
+                    tcp = mid + depth * R[:, 2]
+                    # the contacts must lie on the pads: offsets across them in x and z
+                    off = (np.stack([pos[i], pos[j]]) - tcp) @ R
+                    cx = float(np.abs(off[:, 0]).max())
+                    if cx > pad_half_x or float(np.abs(off[:, 2]).max()) > pad_half_z:
+                        rejected["contacts off the pads"] = rejected.get(
+                            "contacts off the pads", 0) + 1
+                        continue
+                    yield HandPose((i, j), R, tcp, float(width), dist, float(antipodal),
+                                   1.0 - cx / pad_half_x, min(qa, qb))
+
+
 def plan(
     source: str | Path | VoxelMap,
     options: GraspOptions | None = None,
@@ -445,72 +520,47 @@ def plan(
         )
         return GraspPlan((), (), on_table, 0, {}, msg)
     checker = RegionChecker(FreeSpace.from_map(vmap), opt)
-    cos_f = np.cos(opt.friction_angle)
-    pad_half_x = float(geometry.pad_half[0])
-    pad_half_z = float(geometry.pad_half[2])
     rejected: dict[str, int] = {}
     found: list[GraspCandidate] = []
     pairs = 0
-    pos = np.array([s.position for s in surface])
-    nrm = np.array([s.normal for s in surface])
-    for i in range(len(surface)):
-        for j in range(i + 1, len(surface)):
-            d = pos[j] - pos[i]
-            dist = float(np.linalg.norm(d))
-            if dist < 1e-9:
-                continue
-            u = d / dist
-            qa, qb = float(-nrm[i] @ u), float(nrm[j] @ u)
-            if min(qa, qb) < cos_f:
-                continue
-            width = dist + 2 * opt.jaw_clearance
-            if width > geometry.max_opening:
-                rejected["too wide"] = rejected.get("too wide", 0) + 1
-                continue
+    last_pair = None
+    for pose in hand_poses(surface, opt, geometry, rejected):
+        i, j = pose.contacts
+        if (i, j) != last_pair:
             pairs += 1
-            antipodal = (min(qa, qb) - cos_f) / (1.0 - cos_f)
-            mid = (pos[i] + pos[j]) / 2.0
-            regions = hand_regions(width, dist + 2 * opt.stop_margin, opt, geometry)
-            for R in _approach_frames(u, opt.approach_angles):
-                z = R[:, 2]
-                for depth in opt.depth_offsets:
-                    tcp = mid + depth * z
-                    # the contacts must lie on the pads: offsets across them in x and z
-                    off = (np.stack([pos[i], pos[j]]) - tcp) @ R
-                    cx = float(np.abs(off[:, 0]).max())
-                    if cx > pad_half_x or float(np.abs(off[:, 2]).max()) > pad_half_z:
-                        rejected["contacts off the pads"] = rejected.get(
-                            "contacts off the pads", 0) + 1
-                        continue
-                    why, n = "", 0
-                    for name, c, h in regions:
-                        why, k = checker.check(R, tcp, c, h)
-                        n += k
-                        if why:
-                            why = f"{name.split(':')[0]} {why}"
-                            break
-                    if why:
-                        rejected[why] = rejected.get(why, 0) + 1
-                        continue
-                    top = max(0.0, float(-z @ _Z))
-                    centring = 1.0 - cx / pad_half_x
-                    score = 0.6 * antipodal + 0.25 * top + 0.15 * centring
-                    angle = np.degrees(np.arccos(np.clip(-nrm[i] @ nrm[j], -1, 1)))
-                    tilt = np.degrees(np.arccos(np.clip(-z @ _Z, -1, 1)))
-                    reason = (
-                        f"antipodal sets {surface[i].set_id} & {surface[j].set_id} "
-                        f"({dist * 1e3:.1f} mm apart, normals {180 - angle:.0f} deg from opposite, "
-                        f"within {np.degrees(np.arccos(min(qa, qb))):.0f} deg of the grasp line); "
-                        f"approach {tilt:.0f} deg from vertical: palm, fingers, "
-                        f"{opt.approach_distance * 1e3:.0f} mm approach and closing sweep "
-                        f"in Empty voxels ({n} checked)"
-                        + ("; beyond the target volume: vision prior" if opt.free_outside_target
-                           else "")
-                    )
-                    found.append(GraspCandidate(
-                        _tuple(tcp), _quaternion(R), float(width), float(score), reason,
-                        (surface[i].set_id, surface[j].set_id), dist, _tuple(z), _tuple(u), n,
-                    ))
+            last_pair = (i, j)
+            regions = hand_regions(pose.width, pose.separation + 2 * opt.stop_margin, opt,
+                                   geometry)
+        R, tcp = pose.rotation, pose.tcp
+        why, n = "", 0
+        for name, c, h in regions:
+            why, k = checker.check(R, tcp, c, h)
+            n += k
+            if why:
+                why = f"{name.split(':')[0]} {why}"
+                break
+        if why:
+            rejected[why] = rejected.get(why, 0) + 1
+            continue
+        z = R[:, 2]
+        top = max(0.0, float(-z @ _Z))
+        score = 0.6 * pose.antipodality + 0.25 * top + 0.15 * pose.centring
+        si, sj = surface[i], surface[j]
+        angle = np.degrees(np.arccos(np.clip(-np.dot(si.normal, sj.normal), -1, 1)))
+        tilt = np.degrees(np.arccos(np.clip(-z @ _Z, -1, 1)))
+        reason = (
+            f"antipodal sets {si.set_id} & {sj.set_id} "
+            f"({pose.separation * 1e3:.1f} mm apart, normals {180 - angle:.0f} deg from "
+            f"opposite, within {np.degrees(np.arccos(pose.line_cos)):.0f} deg of the grasp "
+            f"line); approach {tilt:.0f} deg from vertical: palm, fingers, "
+            f"{opt.approach_distance * 1e3:.0f} mm approach and closing sweep "
+            f"in Empty voxels ({n} checked)"
+            + ("; beyond the target volume: vision prior" if opt.free_outside_target else "")
+        )
+        found.append(GraspCandidate(
+            _tuple(tcp), _quaternion(R), float(pose.width), float(score), reason,
+            (si.set_id, sj.set_id), pose.separation, _tuple(z), _tuple(R[:, 1]), n,
+        ))
     kept = _dedupe(sorted(found, key=lambda c: -c.score), opt)[: opt.max_candidates]
     if kept:
         msg = f"{len(kept)} grasps from {pairs} antipodal pairs of {len(surface)} surface points"
