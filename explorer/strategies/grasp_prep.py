@@ -79,6 +79,7 @@ class GraspPrepStrategy(ScriptedStrategy):
         gap: float = 0.001,
         **options: Any,
     ) -> None:
+        options.setdefault("face_lines", ())  # its own clearing lines cover those columns
         super().__init__(**options)
         self.depths = tuple(float(v) for v in depths)
         self.columns = tuple(float(v) for v in columns)

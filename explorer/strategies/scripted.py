@@ -66,10 +66,16 @@ class _Site:
 
 @dataclass(frozen=True)
 class _Variant:
-    """A probe at a site: extra tilt [rad], offset [m] along the roll axis."""
+    """A probe at a site: extra tilt [rad], offset [m] along the roll axis.
+
+    With ``clear`` set, a clearing line in front of a side site instead: the
+    finger straight down, run from above the target volume down the face,
+    ``clear`` [m] along it from the site.
+    """
 
     roll: float
     side: float
+    clear: float | None = None
 
 
 @dataclass
@@ -134,6 +140,17 @@ class ScriptedStrategy(Strategy):
         faces: the box's faces to visit, in order: ``top``, ``-x``, ``+x``,
             ``-y``, ``+y`` (world axes). For a map meant for a parallel-jaw
             grasp, opposite sides first (``("-y", "+y", "top")``).
+        face_lines: after a side site's probes (if its first touched), clearing
+            lines with the finger straight down, ``face_gap`` [m] off the face,
+            from above the target volume to ``face_below`` [m] under the site's
+            height (as the table and the rigid bodies allow), at these offsets
+            [m] along the face: they sweep the wedge between the face and the
+            tilted finger's leading face, where a side contact's far candidates
+            lie. Outside the object's box, so safe by construction. ``()``
+            disables them.
+        face_gap, face_below: see ``face_lines`` [m].
+        clear_step: waypoint spacing [m] of clearing lines (they run in free
+            space, mostly: the arm stops at each waypoint).
         approach_step: waypoint spacing [m] of guarded approaches.
         transfer_step: waypoint spacing [m] of transfers.
         approach_velocity: joint speed limit [rad/s] of approaches (default:
@@ -177,6 +194,10 @@ class ScriptedStrategy(Strategy):
         touch: float = 0.06,
         trailing: bool = True,
         faces: tuple[str, ...] = ("top", "-x", "+y", "+x", "-y"),
+        face_lines: tuple[float, ...] = (-0.005, 0.005),
+        face_gap: float = 0.001,
+        clear_step: float = 0.012,
+        face_below: float = 0.02,
     ) -> None:
         self.tilt = float(tilt)
         self.top_tilt = float(top_tilt)
@@ -207,6 +228,10 @@ class ScriptedStrategy(Strategy):
                 f"faces must be distinct names among {', '.join(_FACES)}, got {list(faces)}"
             )
         self.faces = faces
+        self.face_lines = tuple(float(v) for v in face_lines)
+        self.face_gap = float(face_gap)
+        self.clear_step = float(clear_step)
+        self.face_below = float(face_below)
         self._touch_q: NDArray | None = None
         self._defl_now = self._defl0 = 0.0
         self._ctx: StrategyContext | None = None
@@ -226,7 +251,7 @@ class ScriptedStrategy(Strategy):
         self._q_ref = np.asarray(obs.q_arm, dtype=np.float64).copy()
         self._sites_list = self._sites()
         self._probes = [(i, v) for i, site in enumerate(self._sites_list)
-                        for v in (self._variants() if site.end is None else [_Variant(0.0, 0.0)])]
+                        for v in self._site_variants(site)]
         self._next = 0
         self._site_ran = False
         self._plan: list[_Segment] = []
@@ -267,6 +292,29 @@ class ScriptedStrategy(Strategy):
     def _variants(self) -> list[_Variant]:
         return [_Variant(0.0, 0.0), _Variant(self.roll, 0.0), _Variant(-self.roll, 0.0),
                 _Variant(0.0, self.side), _Variant(0.0, -self.side)]  # fmt: skip
+
+    def _site_variants(self, site: _Site) -> list[_Variant]:
+        """The probes of a site: its variants, then (side sites) the clearing lines."""
+        if site.end is not None:
+            return [_Variant(0.0, 0.0)]
+        if site.top:
+            return self._variants()
+        return [*self._variants(), *(_Variant(0.0, 0.0, o) for o in self.face_lines)]
+
+    def _face_line(self, site: _Site, offset: float) -> _Site:
+        """The clearing line ``offset`` [m] along a side site's face, just off the face."""
+        ctx = self._ctx
+        assert ctx is not None
+        flo, fhi = ctx.finger.distal.local_bounds()
+        half = 0.5 * float(min(fhi[0] - flo[0], fhi[1] - flo[1]))
+        e = np.cross(site.d, _Z)
+        e /= np.linalg.norm(e)
+        base = site.p - (self.face_gap + half) * site.d + offset * e
+        p0, p1 = base.copy(), base.copy()
+        p0[2] = float(ctx.target_hi[2]) + 0.005
+        # down past the site: a tilted tip face reaches ~15 mm below its leading edge
+        p1[2] = float(site.p[2]) - self.face_below
+        return _Site(p0, -_Z, False, p1)
 
     # ------------------------------------------------------------------ geometry
     def _probe_line(self, site: _Site, var: _Variant) -> tuple[NDArray, NDArray] | None:
@@ -315,6 +363,8 @@ class ScriptedStrategy(Strategy):
         ctx = self._ctx
         assert ctx is not None
         kin = ctx.kinematics
+        if var.clear is not None:
+            return self._plan_probe(self._face_line(site, var.clear), _Variant(0.0, 0.0))
         line = self._probe_line(site, var)
         if line is None:
             return None
@@ -324,7 +374,8 @@ class ScriptedStrategy(Strategy):
             if not start_ik.success:
                 return None
             q_start = start_ik.q
-        approach = line_waypoints(kin, T0, T1, q_start, self.approach_step)
+        step = self.approach_step if site.end is None else self.clear_step
+        approach = line_waypoints(kin, T0, T1, q_start, step)
         if approach is None or not self._clear.rigid_ok(approach[0]):
             return None
         n_ok = 1
@@ -357,11 +408,15 @@ class ScriptedStrategy(Strategy):
         Tu, Ta = Tc.copy(), Ts.copy()
         Tu[2, 3] = z_safe
         Ta[2, 3] = z_safe
-        segs = []
+        segs: list[_Segment] = []
         q = self._q_ref
         for A, B in ((Tc, Tu), (Tu, Ta), (Ta, Ts)):
             w = line_waypoints(kin, A, B, q, self.transfer_step)
             if w is None or not self._transfer_ok(w):
+                if len(segs) == 1 and self._joint_line_ok(q, q_goal, step=0.005):
+                    # lifted clear of the box, the arm can turn straight to the goal
+                    # (the Cartesian leg can fail on a branch of the IK)
+                    return [segs[0], _Segment(q_goal[None, :], self._v_fast, False)]
                 return None
             w = self._decimate(q, w)
             segs.append(_Segment(w, self._v_fast, False))
@@ -536,7 +591,9 @@ class ScriptedStrategy(Strategy):
             "psi": self.psi, "standoff": self.standoff, "depth": self.depth,
             "clearance": self.clearance, "top_grid": list(self.top_grid),
             "side_columns": self.side_columns, "side_levels": list(self.side_levels),
-            "faces": list(self.faces),
+            "faces": list(self.faces), "face_lines": list(self.face_lines),
+            "face_gap": self.face_gap, "face_below": self.face_below,
+            "clear_step": self.clear_step,
         }  # fmt: skip
 
 

@@ -126,3 +126,33 @@ def test_deterministic() -> None:
     a = _episode("box", budget=8.0)
     b = run_episode(EpisodeConfig(object=OBJECTS["box"], strategy="scripted", budget=8.0))
     assert np.array_equal(a.map.dense(), b.map.dense())
+
+
+def test_face_lines_follow_each_side_site_and_stay_outside_the_box() -> None:
+    from explorer.episode import EpisodeRuntime
+    from explorer.strategies.scripted import _Variant
+
+    cfg = EpisodeConfig(object=OBJECTS["box"], strategy="scripted", budget=1.0)
+    st = make_strategy("scripted")
+    assert isinstance(st, ScriptedStrategy)
+    with EpisodeRuntime(cfg) as rt:
+        st.reset(rt.context, rt.first)
+        by_site: dict[int, list] = {}
+        for i, v in st._probes:
+            by_site.setdefault(i, []).append(v)
+        for i, variants in by_site.items():
+            site = st._sites_list[i]
+            lines = [v.clear for v in variants if v.clear is not None]
+            if site.top:
+                assert lines == []
+                continue
+            assert lines == list(st.face_lines)
+            assert all(v.clear is None for v in variants[: -len(lines)])  # probes first
+            for off in lines:
+                line = st._face_line(site, off)
+                assert line.end is not None and line.end[2] < site.p[2] < line.p[2]
+                T0, T1 = st._probe_line(line, _Variant(0.0, 0.0))
+                for T in (T0, T1):
+                    assert np.allclose(T[:3, 2], [0.0, 0.0, -1.0])
+                    assert st._clear.distal_clear(T, 0.5 * st.face_gap)
+                assert not st._clear.distal_clear(T1, 2.0 * st.face_gap)  # just off the face
