@@ -186,6 +186,7 @@ def create_object(spec: Mapping[str, Any], client: int) -> PlacedObject:
 
 def _create_shape_body(shape: Shape, position: list[float], quat: list[float],
                        client: int) -> int:
+    convex = False  # a convex mesh (its hull is exact)
     if isinstance(shape, Box):
         col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=list(shape.half_extents),
                                       physicsClientId=client)
@@ -204,17 +205,26 @@ def _create_shape_body(shape: Shape, position: list[float], quat: list[float],
     elif isinstance(shape, Mesh):
         verts = np.asarray(shape.vertices).tolist()
         idx = np.asarray(shape.faces).reshape(-1).tolist()
-        col = pb.createCollisionShape(pb.GEOM_MESH, vertices=verts, indices=idx,
-                                      flags=pb.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=client)
+        convex = _is_convex(shape)
+        if convex:  # a convex hull collides as a solid, a triangle soup as shells
+            col = pb.createCollisionShape(pb.GEOM_MESH, vertices=verts, physicsClientId=client)
+        else:
+            col = pb.createCollisionShape(pb.GEOM_MESH, vertices=verts, indices=idx,
+                                          flags=pb.GEOM_FORCE_CONCAVE_TRIMESH,
+                                          physicsClientId=client)
         vis = pb.createVisualShape(pb.GEOM_MESH, vertices=verts, indices=idx,
                                    rgbaColor=[0.2, 0.5, 0.8, 1], physicsClientId=client)
     else:  # pragma: no cover - build_shape only makes the kinds above
         raise ObjectSpecError(f"no pybullet form for {type(shape).__name__}")
     if col < 0:
         raise ObjectSpecError(f"pybullet could not create a collision shape for {shape.describe()}")
-    return int(pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=col,
+    body = int(pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=col,
                                   baseVisualShapeIndex=vis, basePosition=position,
                                   baseOrientation=quat, physicsClientId=client))
+    if convex:
+        # Bullet grows a hull by its collision margin (1 mm): the object would be bigger
+        pb.changeDynamics(body, -1, collisionMargin=0.0, physicsClientId=client)
+    return body
 
 
 def _lowest_point(body: int, client: int) -> float:
@@ -235,3 +245,37 @@ def check_clear_of(obj: PlacedObject, robot: int, client: int) -> None:
                 f"object {obj.name} at {obj.placement['position']} intersects the arm's start "
                 f"pose (penetration {depth:.4g} m)"
             )
+
+
+def _is_convex(shape: Mesh, tolerance: float = 1e-7) -> bool:
+    """Whether a closed mesh is convex: across every edge, the faces bend inwards.
+
+    For each edge shared by two faces, the far vertex of one face lies on or
+    behind the other face's plane (outward normals from the winding). A mesh
+    whose edges are not each shared by exactly two faces, or that is not one
+    surface of genus 0 (Euler characteristic 2), is not called convex.
+    """
+    v = np.asarray(shape.vertices, dtype=np.float64)
+    f = np.asarray(shape.faces, dtype=np.int64).reshape(-1, 3)
+    if len(f) < 4:
+        return False
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    normals = np.cross(b - a, c - a)
+    # the three edges of every face, with the face and the vertex opposite the edge
+    edges = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    opposite = np.concatenate([f[:, 2], f[:, 0], f[:, 1]])
+    face = np.tile(np.arange(len(f)), 3)
+    key = np.sort(edges, axis=1)
+    order = np.lexsort((key[:, 1], key[:, 0]))
+    key, opposite, face = key[order], opposite[order], face[order]
+    if len(key) % 2 or not (np.all(key[0::2] == key[1::2])
+                            and np.all(np.any(key[2::2] != key[1:-1:2], axis=1))):
+        return False  # some edge is not shared by exactly two faces
+    if len(np.unique(f)) - len(key) // 2 + len(f) != 2:
+        return False  # not one closed surface of a ball (several bodies, or holes)
+    fa, fb = face[0::2], face[1::2]
+    wa, wb = opposite[0::2], opposite[1::2]
+    scale = tolerance * max(float(np.ptp(v)), 1e-9) * np.linalg.norm(normals, axis=1)
+    behind_a = np.einsum("ij,ij->i", v[wb] - v[f[fa, 0]], normals[fa]) <= scale[fa]
+    behind_b = np.einsum("ij,ij->i", v[wa] - v[f[fb, 0]], normals[fb]) <= scale[fb]
+    return bool(np.all(behind_a) and np.all(behind_b))

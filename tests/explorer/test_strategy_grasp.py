@@ -132,3 +132,22 @@ def test_scripted_faces_option_picks_the_faces_and_their_order() -> None:
     assert normals[:half] == [(0.0, 1.0, 0.0)] * half
     assert normals[half:] == [(0.0, -1.0, 0.0)] * half
     assert st.describe()["faces"] == ["+y", "-y"]
+
+
+@pytest.mark.slow
+def test_side_probes_on_a_convex_mesh_stay_sound(tmp_path) -> None:
+    """Side probes on a capsule given as an .obj leave no Empty voxel inside it.
+
+    They once sank 0.5 mm into pybullet's triangle-soup collision shape before the joint
+    bent 15 deg (9 Empty voxels inside the object by t = 62 s); a convex mesh now
+    collides as its exact hull.
+    """
+    import trimesh
+
+    path = tmp_path / "capsule.obj"
+    trimesh.creation.capsule(height=0.05, radius=0.022, count=[24, 24]).export(path)
+    result = run_episode(EpisodeConfig(object={"kind": "mesh", "path": str(path)},
+                                       strategy="grasp", budget=70.0))
+    assert result.metrics["contacts_detected"] >= 4
+    assert result.metrics["soundness_violations"] == 0
+    assert result.metrics["rigid_collisions"] == 0

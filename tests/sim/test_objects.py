@@ -53,6 +53,40 @@ def test_concave_mesh_collides_as_its_triangles_not_its_hull():
         assert pts and min(p[8] for p in pts) == pytest.approx(-0.002, abs=1e-4)  # base face
 
 
+def test_convexity_test_of_meshes():
+    import trimesh
+
+    from robots.shapes import Mesh, l_block
+    from sim.objects import _is_convex
+
+    def mesh(m):
+        return Mesh(np.asarray(m.vertices, dtype=np.float64), np.asarray(m.faces))
+
+    assert _is_convex(mesh(trimesh.creation.box(extents=(0.04, 0.05, 0.06))))
+    assert _is_convex(mesh(trimesh.creation.capsule(height=0.05, radius=0.02)))
+    assert _is_convex(mesh(trimesh.creation.icosphere(2, radius=0.03)))
+    assert not _is_convex(mesh(trimesh.creation.torus(0.05, 0.02)))
+    assert not _is_convex(l_block())
+    a, b = trimesh.creation.box(extents=(0.02,) * 3), trimesh.creation.box(extents=(0.02,) * 3)
+    b.apply_translation([0.05, 0.0, 0.0])
+    assert not _is_convex(mesh(trimesh.util.concatenate([a, b])))  # two bodies, each convex
+    dented = trimesh.creation.icosphere(2, radius=0.03)
+    v = dented.vertices.copy()
+    v[0] *= 0.8  # one vertex pushed in
+    assert not _is_convex(Mesh(v, np.asarray(dented.faces)))
+
+
+def test_convex_mesh_collides_as_a_solid_hull(mesh_files):
+    """A convex mesh is a solid to pybullet: a ball inside it is in contact, not in a hollow."""
+    with World([{"kind": "mesh", "path": str(mesh_files["stl"]), "position": [0.6, 0.0]}]) as world:
+        cid = world._cid
+        probe = pb.createMultiBody(
+            0.0, pb.createCollisionShape(pb.GEOM_SPHERE, radius=0.003, physicsClientId=cid),
+            basePosition=[0.6, 0.0, 0.02], physicsClientId=cid)  # the 40 mm cube's centre
+        pts = pb.getClosestPoints(probe, world.objects[0].body, 0.0, physicsClientId=cid)
+        assert pts and min(p[8] for p in pts) < -0.015
+
+
 @pytest.mark.parametrize(
     ("spec", "match"),
     [
