@@ -247,35 +247,13 @@ def check_clear_of(obj: PlacedObject, robot: int, client: int) -> None:
             )
 
 
-def _is_convex(shape: Mesh, tolerance: float = 1e-7) -> bool:
-    """Whether a closed mesh is convex: across every edge, the faces bend inwards.
+def _is_convex(shape: Mesh) -> bool:
+    """Whether a mesh is convex: one closed surface of a ball whose every edge bends inwards.
 
-    For each edge shared by two faces, the far vertex of one face lies on or
-    behind the other face's plane (outward normals from the winding). A mesh
-    whose edges are not each shared by exactly two faces, or that is not one
-    surface of genus 0 (Euler characteristic 2), is not called convex.
+    :class:`~robots.shapes.Mesh` is watertight with outward winding by
+    construction; trimesh tells whether each pair of adjacent faces is locally
+    convex, and the Euler characteristic 2 rules out several bodies (each
+    convex on its own) and holes.
     """
-    v = np.asarray(shape.vertices, dtype=np.float64)
-    f = np.asarray(shape.faces, dtype=np.int64).reshape(-1, 3)
-    if len(f) < 4:
-        return False
-    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-    normals = np.cross(b - a, c - a)
-    # the three edges of every face, with the face and the vertex opposite the edge
-    edges = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
-    opposite = np.concatenate([f[:, 2], f[:, 0], f[:, 1]])
-    face = np.tile(np.arange(len(f)), 3)
-    key = np.sort(edges, axis=1)
-    order = np.lexsort((key[:, 1], key[:, 0]))
-    key, opposite, face = key[order], opposite[order], face[order]
-    if len(key) % 2 or not (np.all(key[0::2] == key[1::2])
-                            and np.all(np.any(key[2::2] != key[1:-1:2], axis=1))):
-        return False  # some edge is not shared by exactly two faces
-    if len(np.unique(f)) - len(key) // 2 + len(f) != 2:
-        return False  # not one closed surface of a ball (several bodies, or holes)
-    fa, fb = face[0::2], face[1::2]
-    wa, wb = opposite[0::2], opposite[1::2]
-    scale = tolerance * max(float(np.ptp(v)), 1e-9) * np.linalg.norm(normals, axis=1)
-    behind_a = np.einsum("ij,ij->i", v[wb] - v[f[fa, 0]], normals[fa]) <= scale[fa]
-    behind_b = np.einsum("ij,ij->i", v[wa] - v[f[fb, 0]], normals[fb]) <= scale[fb]
-    return bool(np.all(behind_a) and np.all(behind_b))
+    tm = shape.to_trimesh()
+    return bool(tm.euler_number == 2 and np.all(tm.face_adjacency_convex))
