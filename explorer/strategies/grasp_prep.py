@@ -37,12 +37,10 @@ import numpy as np
 
 from explorer.exceptions import InvalidInputError
 from explorer.strategies.base import DONE, Tick, _Done
-from explorer.strategies.scripted import ScriptedStrategy, _Site, _Variant
+from explorer.strategies.scripted import _Z, ScriptedStrategy, _Site, _Variant
 from explorer.sweeper import Sweeper
 from sim.control import JointPath
 from sim.hand import panda_hand_geometry
-
-_Z = np.array([0.0, 0.0, 1.0])
 
 
 def cover(a: float, b: float, width: float) -> list[float]:
@@ -133,8 +131,7 @@ class GraspPrepStrategy(ScriptedStrategy):
         c = 0.5 * (lo + hi)
         ox = 1 - ax
         res = 0.001
-        flo, fhi = ctx.finger.distal.local_bounds()
-        section = float(min(fhi[0] - flo[0], fhi[1] - flo[1]))
+        section = self._finger_section()
         width = section - 2 * res - 0.002  # what one pass empties, with room to spare
         hand = panda_hand_geometry()
         opening = float(hi[ax] - lo[ax]) + 2 * self.jaw_clearance
@@ -179,7 +176,7 @@ class GraspPrepStrategy(ScriptedStrategy):
     def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | _Done | None:
         """The scripted loop; :data:`DONE` once every probe and line has run."""
         cmd = super().next_command(tick, sweeper)
-        if cmd is None and self._current is None and self._next >= len(self._probes):
+        if cmd is None and self._plan_done():
             return DONE
         return cmd
 
@@ -192,5 +189,5 @@ class GraspPrepStrategy(ScriptedStrategy):
                  variants=self.n_variants, jaw_clearance=self.jaw_clearance, gap=self.gap)
         if self._ctx is not None:
             d.update(probes_planned=len(self._probes), probes_started=self._next,
-                     complete=self._next >= len(self._probes) and self._current is None)
+                     complete=self._plan_done())
         return d

@@ -301,12 +301,21 @@ class ScriptedStrategy(Strategy):
             return self._variants()
         return [*self._variants(), *(_Variant(0.0, 0.0, o) for o in self.face_lines)]
 
+    def _finger_section(self) -> float:
+        """Width [m] of the distal link's (square) section, the width a clearing line sweeps."""
+        assert self._ctx is not None
+        lo, hi = self._ctx.finger.distal.local_bounds()
+        return float(min(hi[0] - lo[0], hi[1] - lo[1]))
+
+    def _plan_done(self) -> bool:
+        """Whether every probe and line has been started and the last motion has ended."""
+        return self._next >= len(self._probes) and self._current is None
+
     def _face_line(self, site: _Site, offset: float) -> _Site:
         """The clearing line ``offset`` [m] along a side site's face, just off the face."""
         ctx = self._ctx
         assert ctx is not None
-        flo, fhi = ctx.finger.distal.local_bounds()
-        half = 0.5 * float(min(fhi[0] - flo[0], fhi[1] - flo[1]))
+        half = 0.5 * self._finger_section()
         e = np.cross(site.d, _Z)
         e /= np.linalg.norm(e)
         base = site.p - (self.face_gap + half) * site.d + offset * e
