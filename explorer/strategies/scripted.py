@@ -580,10 +580,10 @@ class ScriptedStrategy(Strategy):
                 self._plan.insert(0, nxt)
                 return None
             return self._send(nxt)
-        if seg is not None and seg.guarded and (seg.kind != "clear" or not self._clear.distal_clear(
-                distal_pose(self._ctx.kinematics, seg.waypoints[-1]), 0.002)):  # type: ignore[union-attr]
+        if seg is not None and seg.guarded and (
+                seg.kind != "clear" or not self._transfer_ok(seg.waypoints[-1:])):
             # no contact on the whole approach: go back the way it came (a clearing
-            # line that ends close beside the object's box too)
+            # line too, where it ends too close beside the box for a transfer)
             return self._send(_Segment(seg.waypoints[::-1], self._v_fast, False))
         plan = self._next_probe()
         if plan is None:
