@@ -48,6 +48,7 @@ COLUMNS = (
     "error",
     "soundness_violations",
     "rigid_collisions",
+    "finger_penetration_max_mm",
     "contacts_detected",
     "contact_sets_localized",
     "false_contacts",

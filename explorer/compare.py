@@ -237,6 +237,9 @@ def summarize(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
             "rigid_collisions_max": max((r.get("rigid_collisions") or 0 for r in ok), default=None),
             "soundness_violations_max": max(
                 (r.get("soundness_violations") or 0 for r in ok), default=None),
+            "finger_penetration_max_mm": max(
+                (r["finger_penetration_max_mm"] for r in ok
+                 if r.get("finger_penetration_max_mm") is not None), default=None),
             "planning_time_p50_s_max": max(
                 (r["planning_time_p50_s"] for r in ok if r.get("planning_time_p50_s") is not None),
                 default=None),
@@ -261,8 +264,9 @@ def markdown(summary: Sequence[dict[str, Any]], budget: float, seeds: Sequence[i
     """The comparison table in Markdown."""
     head = ("| object | strategy | episodes | coverage (median) | coverage (min) | x random "
             "| x scripted | localized (median) | rigid collisions (max) "
-            "| soundness violations (max) | planning p50 [s] (max) |\n"
-            "|---|---|---|---|---|---|---|---|---|---|---|\n")
+            "| soundness violations (max) | finger penetration [mm] (max) "
+            "| planning p50 [s] (max) |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|\n")
     lines = [
         f"Budget {budget:g} s simulated, seeds {list(seeds)}; medians over seeds.\n\n", head]
     for e in summary:
@@ -273,6 +277,7 @@ def markdown(summary: Sequence[dict[str, Any]], budget: float, seeds: Sequence[i
             f"| {_fmt(e['vs_random'], '.2f')} | {_fmt(e['vs_scripted'], '.2f')} "
             f"| {_fmt(e['localized_median'], '.1f')} | {_fmt(e['rigid_collisions_max'])} "
             f"| {_fmt(e['soundness_violations_max'])} "
+            f"| {_fmt(e['finger_penetration_max_mm'], '.2f')} "
             f"| {_fmt(e['planning_time_p50_s_max'], '.3f')} |\n")
     return "".join(lines)
 

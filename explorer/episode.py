@@ -29,8 +29,12 @@ from robots.poses import invert
 from sim.noise import NoiseModel, worst_case_link_error
 from sim.world import Observation, World, WorldOptions
 
-#: How far [m] pybullet lets a finger link sink into an object in contact, at most,
-#: within the finger's joint limits (measured: 0.06 mm; see sim's tests).
+#: How far [m] pybullet lets a finger link sink into an object it presses on so that
+#: the compliant joint bends (measured: 0.06 mm; see sim's tests). A contact force
+#: whose line passes near the joint bends it too little to be sensed, and the link
+#: then sinks deeper (measured with the shipped strategies: 0.66 mm on the L-block,
+#: 1.8 mm on the U-channel's rim, 1.1 mm on a 25 mm sphere, where it left 4 unsound
+#: voxels); ``finger_penetration_max_mm`` in the metrics reports it.
 PENETRATION_BOUND = 0.0002
 #: Stretch [s] over which a held contact's motion is checked (the motion test of
 #: :mod:`explorer.contact_model`): short enough that a sliding contact's point of
@@ -284,6 +288,9 @@ class EpisodeRuntime:
             out.update({"map_nodes": self.map.node_count(), "map_bytes": self.map.nbytes})
         out.update(self.sweeper.stats())
         out["rigid_collisions"] = self.world.rigid_collision_count
+        # deepest the distal link sank into an object within its joint limits (ground
+        # truth); past the sweeper's margin, its Empty voxels can be unsound
+        out["finger_penetration_max_mm"] = 1000.0 * self.world.max_sensing_penetration
         return out
 
     def close(self) -> None:

@@ -165,6 +165,7 @@ def _title(result: EpisodeResult) -> str:
 SUMMARY_KEYS = (
     "soundness_violations",
     "rigid_collisions",
+    "finger_penetration_max_mm",
     "contacts_detected",
     "contact_sets_localized",
     "false_contacts",
@@ -191,6 +192,13 @@ def summary(result: EpisodeResult, files: dict[str, Path]) -> str:
             f"note: the budget ended the {result.strategy.get('name')} strategy's plan early "
             f"({result.strategy.get('probes_started')} of {result.strategy.get('probes_planned')} "
             "probes and lines started); give it a longer --budget"
+        )
+    pen = result.metrics.get("finger_penetration_max_mm")
+    if pen is not None and pen > 1000.0 * result.margin:
+        lines.append(
+            f"note: the finger sank up to {pen:.2f} mm into the object, deeper than the "
+            f"sweeper's {1000.0 * result.margin:.2f} mm margin (a contact force through the "
+            "compliant joint barely bends it); Empty voxels near such contacts may be unsound"
         )
     lines.append(f"files: {', '.join(str(p) for p in files.values())}")
     return "\n".join(lines)

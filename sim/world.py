@@ -34,7 +34,9 @@ from sim.objects import PlacedObject, check_clear_of, create_object
 READY_Q: tuple[float, ...] = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
 #: Observed bound [m] on how far the distal link penetrates an object it presses on at
 #: the default settings, while the deflection is within the joint limits (measured
-#: about 0.03 mm; see tests/sim/test_world.py). Past the limits the arm pushes the
+#: about 0.03 mm; see tests/sim/test_world.py) and the force bends the joint: a force
+#: whose line passes near the compliant joint bends it little, and the link can sink
+#: in by more (up to 1.8 mm measured on an edge). Past the limits the arm pushes the
 #: finger rigidly (recorded as an END_STOP_LINK rigid collision) and penetration can
 #: reach several mm. The sweeper's margin must cover this tolerance.
 CONTACT_PENETRATION_TOLERANCE = 1e-3

@@ -38,6 +38,7 @@ def test_run_writes_the_three_files_and_same_seed_gives_same_bytes(tmp_path, cap
         "contact_sets_localized",
         "contact_sets_bounding",
         "rigid_collisions",
+        "finger_penetration_max_mm",
         "map_nodes",
         "map_bytes",
         "sim_time_s",
@@ -47,6 +48,7 @@ def test_run_writes_the_three_files_and_same_seed_gives_same_bytes(tmp_path, cap
     ):
         assert key in m
     assert m["soundness_violations"] == 0
+    assert m["finger_penetration_max_mm"] >= 0.0
     assert m["planning_time_p50_s"] is None  # no planner in this strategy: null, not invented
     assert ep["config"]["seed"] == 3 and ep["config"]["noise"] == "paper"
     assert ep["object"]["kind"] == "box" and len(ep["object"]["position"]) == 3
@@ -152,3 +154,18 @@ def test_an_interrupted_run_leaves_no_file(tmp_path):
     leftovers = [p for p in tmp_path.rglob("*") if p.is_file()]
     assert leftovers == []
     assert os.path.isdir(tmp_path)
+
+
+def test_the_summary_says_when_the_finger_sank_deeper_than_the_margin() -> None:
+    from types import SimpleNamespace
+
+    from explorer.run import summary
+
+    def notes(pen_mm: float) -> list[str]:
+        result = SimpleNamespace(margin=0.0002, strategy={"name": "planned"},
+                                 metrics={"finger_penetration_max_mm": pen_mm})
+        return [x for x in summary(result, {}).splitlines() if x.startswith("note:")]
+
+    assert notes(0.15) == []
+    (note,) = notes(1.14)
+    assert "1.14 mm" in note and "0.20 mm margin" in note and "unsound" in note

@@ -204,3 +204,25 @@ def test_noise_presets_by_name():
     assert NoiseModel.from_name("none") == NoiseModel()
     with pytest.raises(ValueError, match="known: none, paper"):
         NoiseModel.from_name("loud")
+
+
+def test_an_axial_push_is_not_sensed_and_the_link_sinks_in(kin):
+    """The sensing blind spot: a force along the finger passes through the compliant joint.
+
+    The finger points straight down onto a box top 5 mm below its tip; pushing on
+    1 mm past the touch does not bend the joint, and pybullet lets the link sink
+    in far deeper than a press that bends it (measured 0.09 deg, 0.86 mm;
+    ``max_sensing_penetration``, reported by episodes as ``finger_penetration_max_mm``).
+    """
+    centre = kin.link_poses(Q0)[FingerSpec.DISTAL][:3, 3]  # distal centre: z spans +-0.03
+    top = centre[2] - 0.03 - 0.005  # 5 mm below the tip
+    box = {"kind": "box", "size": [0.1, 0.1, top], "position": [centre[0], centre[1]]}
+    with World([box]) as world:
+        _, path = _move(world, kin, Q0, [0.0, 0.0, -0.006], max_velocity=0.1)
+        world.step(path)
+        peak = 0.0
+        while not world.path_done:
+            peak = max(peak, deflection_angle(world.step().finger_angles))
+        assert world.sensing_contacts()
+        assert peak < math.radians(1.0)  # far under the 15 deg detector threshold
+        assert world.max_sensing_penetration > 0.0005  # vs 0.03 mm in a bending press
