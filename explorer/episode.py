@@ -36,6 +36,9 @@ from sim.world import Observation, World, WorldOptions
 #: 1.8 mm on the U-channel's rim, 1.1 mm on a 25 mm sphere, where it left 4 unsound
 #: voxels); ``finger_penetration_max_mm`` in the metrics reports it.
 PENETRATION_BOUND = 0.0002
+#: How far [m] the distal link's tip has sunk unsensed into an object, at most, with the
+#: shipped strategies (measured 1.84 mm on the U-channel's rim, 60 s ``scripted``).
+BLIND_SINKING_BOUND = 0.0019
 #: Stretch [s] over which a held contact's motion is checked (the motion test of
 #: :mod:`explorer.contact_model`): short enough that a sliding contact's point of
 #: the finger moves little along the surface's curve, long enough to see motion.
@@ -63,6 +66,12 @@ class EpisodeConfig:
         margin: sweeper safety margin [m]; None derives it from the noise bound
             and the simulator's penetration bound.
         span_threshold: contact-set extent classified as localized [m].
+        tip_margin: extra sweeper margin [m] at the distal link's tip while no
+            contact is detected (:class:`explorer.sweeper.SweeperOptions`), against
+            the unsensed sinking of a force through the compliant joint; None:
+            what :data:`BLIND_SINKING_BOUND` needs beyond ``margin`` and the half
+            voxel by which a voxel centre must lie inside the object to count
+            (1.2 mm at 1 mm voxels without noise).
         contact_threshold_deg: deflection that means contact [deg].
         friction_cone: largest finger-object friction coefficient assumed by the
             single-contact tests that narrow each new contact set by the direction
@@ -84,6 +93,7 @@ class EpisodeConfig:
     target: tuple[tuple[float, ...], tuple[float, ...]] | None = None
     margin: float | None = None
     span_threshold: float = 0.040
+    tip_margin: float | None = None
     contact_threshold_deg: float = 15.0
     friction_cone: float | None = 1.0
 
@@ -125,6 +135,7 @@ class EpisodeResult:
     strategy: dict[str, Any]
     target: tuple[list[float], list[float]]
     trace: dict[str, NDArray[np.float64]] | None = None
+    tip_margin: float = 0.0
 
     def episode_json(self) -> dict[str, Any]:
         """The contents of ``episode.json``."""
@@ -137,6 +148,7 @@ class EpisodeResult:
             "strategy": self.strategy,
             "target_volume": {"lo": self.target[0], "hi": self.target[1]},
             "sweeper_margin_m": self.margin,
+            "sweeper_tip_margin_m": self.tip_margin,
             "metrics": self.metrics,
         }
 
@@ -183,6 +195,11 @@ class EpisodeRuntime:
                 if cfg.margin is not None
                 else sweeper_margin(self.noise, self.kinematics, list(links))
             )
+            self.tip_margin = (
+                cfg.tip_margin
+                if cfg.tip_margin is not None
+                else max(0.0, BLIND_SINKING_BOUND - self.margin - 0.5 * cfg.resolution)
+            )
             self.target_lo, self.target_hi = _target_box(world, cfg)
             threshold = float(np.deg2rad(cfg.contact_threshold_deg))
             self.map = VoxelMap.from_bounds(self.target_lo, self.target_hi, cfg.resolution)
@@ -193,6 +210,7 @@ class EpisodeRuntime:
                 SweeperOptions(
                     margin=self.margin,
                     span_threshold=cfg.span_threshold,
+                    tip_margin=self.tip_margin,
                     contact_model=(
                         None if cfg.friction_cone is None else FrictionCone(cfg.friction_cone)
                     ),
@@ -334,7 +352,7 @@ def run_episode(
         sim_time = rt.world.time
         placed = rt.world.objects[0]
         metrics = rt.metrics()
-        vmap, sweeper, margin = rt.map, rt.sweeper, rt.margin
+        vmap, sweeper, margin, tip_margin = rt.map, rt.sweeper, rt.margin, rt.tip_margin
         lo, hi = rt.target_lo, rt.target_hi
     planning = getattr(strategy, "planning_times", None)
     metrics.update(
@@ -366,4 +384,5 @@ def run_episode(
         strategy=strategy.describe(),
         target=(lo.tolist(), hi.tolist()),
         trace=trace,
+        tip_margin=tip_margin,
     )

@@ -194,10 +194,11 @@ def summary(result: EpisodeResult, files: dict[str, Path]) -> str:
             "probes and lines started); give it a longer --budget"
         )
     pen = result.metrics.get("finger_penetration_max_mm")
-    if pen is not None and pen > 1000.0 * result.margin:
+    allowed = 1000.0 * (result.margin + result.tip_margin)
+    if pen is not None and pen > allowed:
         lines.append(
             f"note: the finger sank up to {pen:.2f} mm into the object, deeper than the "
-            f"sweeper's {1000.0 * result.margin:.2f} mm margin (a contact force through the "
+            f"sweeper's {allowed:.2f} mm margin at the tip (a contact force through the "
             "compliant joint barely bends it); Empty voxels near such contacts may be unsound"
         )
     lines.append(f"files: {', '.join(str(p) for p in files.values())}")

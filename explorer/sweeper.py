@@ -3,7 +3,8 @@
 Each :meth:`Sweeper.update` takes the world poses of the finger's links and the
 contact flag of one instant and
 
-1. empties every voxel wholly inside a link shrunk by the margin (step 2);
+1. empties every voxel wholly inside a link shrunk by the margin (step 2), and out of
+   contact by ``tip_margin`` more at the sensing links' tips;
 2. removes those voxels from every active contact set (step 4), finds the sets
    that emptied entirely (false contacts), and localizes the sets whose extent
    fell to the span threshold (step 6A: their voxels become Contact);
@@ -30,7 +31,7 @@ from explorer.kernels_ref import candidate_box
 from explorer.link_voxels import LinkVoxelizer
 from explorer.voxel_map import State, VoxelMap
 from robots.poses import as_pose_fast, invert
-from robots.shapes import Shape
+from robots.shapes import Box, Shape
 
 
 @dataclass(frozen=True)
@@ -53,15 +54,24 @@ class SweeperOptions:
             have bent the joint the measured way, and (when the reading carries
             an earlier pose) moved the way the finger did (paper Fig. 6).
             ``None``: every candidate, as in Algorithm 1.
+        tip_margin: extra margin [m] at the tip (the +z end of a sensing box
+            link) while no contact is detected: a force whose line passes near
+            the compliant joint (the tip pushed along the finger, or an edge
+            meeting a tip edge) barely bends it, and the link may be sinking
+            into an object unseen; the tip's last ``tip_margin`` then empties
+            nothing. In a detected contact the joint is bent, the force has a
+            lever and the link does not sink, so the whole link (shrunk by
+            ``margin``) empties as usual.
     """
 
     margin: float = 0.0005
     span_threshold: float = 0.040
     reopen_distance: float | None = 0.002
     contact_model: FrictionCone | None = None
+    tip_margin: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("margin", "span_threshold"):
+        for name in ("margin", "span_threshold", "tip_margin"):
             v = getattr(self, name)
             if not isinstance(v, int | float) or not np.isfinite(v) or v < 0:
                 raise InvalidInputError(
@@ -124,6 +134,22 @@ class Sweeper:
             for name, shape in links.items()
         }
         self._sensing = tuple(sensing)
+        # the sensing box links without their tip's last tip_margin (emptying only),
+        # each with the pose of that shorter box's frame in the link's shape frame
+        self._tipless: dict[str, tuple[LinkVoxelizer, NDArray[np.float64]]] = {}
+        tip = self.options.tip_margin
+        for name in self._sensing:
+            shape = links[name]
+            if tip > 0 and isinstance(shape, Box):
+                sx, sy, sz = shape.size
+                if tip >= sz:
+                    raise InvalidInputError(
+                        f"tip_margin {tip!r} m must be shorter than link {name!r} ({sz!r} m)"
+                    )
+                offset = np.eye(4)
+                offset[2, 3] = -0.5 * tip
+                short = LinkVoxelizer(Box((sx, sy, sz - tip)), vmap.resolution, self.options.margin)
+                self._tipless[name] = (short, offset)
         self._sets: list[ContactSet] = []
         self._in_contact = False
         self._last_open_corners: NDArray[np.float64] | None = None
@@ -188,11 +214,15 @@ class Sweeper:
         emptied = contact_emptied = 0
         swept = []
         for name, link in self._links.items():
-            r = self.map.sweep_checked(link, checked[name])
+            T = checked[name]
+            if not in_contact and name in self._tipless:
+                link, offset = self._tipless[name]
+                T = T @ offset
+            r = self.map.sweep_checked(link, T)
             emptied += r.emptied
             contact_emptied += r.contact_emptied
             if r.contact_emptied:
-                swept.append(candidate_box(self.map.grid, link, checked[name]))
+                swept.append(candidate_box(self.map.grid, link, T))
         falsified: list[int] = []
         if contact_emptied:
             falsified = self._narrow(swept, t)

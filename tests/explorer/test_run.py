@@ -162,10 +162,10 @@ def test_the_summary_says_when_the_finger_sank_deeper_than_the_margin() -> None:
     from explorer.run import summary
 
     def notes(pen_mm: float) -> list[str]:
-        result = SimpleNamespace(margin=0.0002, strategy={"name": "planned"},
+        result = SimpleNamespace(margin=0.0002, tip_margin=0.0012, strategy={"name": "planned"},
                                  metrics={"finger_penetration_max_mm": pen_mm})
         return [x for x in summary(result, {}).splitlines() if x.startswith("note:")]
 
-    assert notes(0.15) == []
-    (note,) = notes(1.14)
-    assert "1.14 mm" in note and "0.20 mm margin" in note and "unsound" in note
+    assert notes(1.14) == []
+    (note,) = notes(1.84)
+    assert "1.84 mm" in note and "1.40 mm margin" in note and "unsound" in note

@@ -226,3 +226,21 @@ def test_the_default_run_repeats_byte_for_byte_from_its_seed(tmp_path: Path) -> 
     ep = json.loads((outs[0] / "episode.json").read_text())
     assert ep["config"]["strategy"] == "planned"
     assert ep["strategy"]["stats"]["ompl_paths"] >= 1  # OMPL planned some of it
+
+
+@pytest.mark.slow
+def test_unsensed_sinking_into_a_small_sphere_leaves_the_map_sound() -> None:
+    """The sweeper's tip margin keeps the map sound where the tip sinks in unsensed.
+
+    A side probe on a 25 mm sphere (not one of the shipped shapes) meets its upper flank
+    with the tip edge: the force passes near the compliant joint, which bends about 1 deg
+    while the tip sinks 1.1 mm in. Without the sweeper's tip margin this left 4 Empty
+    voxels inside the sphere (measured); with it, none.
+    """
+    sphere = {"kind": "sphere", "radius": 0.025}
+    result = run_episode(EpisodeConfig(object=sphere, strategy="planned", budget=40.0))
+    m = result.metrics
+    assert m["finger_penetration_max_mm"] > 1.0, "the episode no longer sinks the tip in"
+    assert result.tip_margin == pytest.approx(0.0012)
+    assert m["soundness_violations"] == 0
+    assert m["rigid_collisions"] == 0

@@ -269,3 +269,31 @@ def test_bad_input_is_refused_and_changes_nothing():
         Sweeper(vmap, {"distal": FINGER}, ["tip"])
     with pytest.raises(InvalidInputError, match="margin"):
         SweeperOptions(margin=float("nan"))
+
+
+def test_tip_margin_spares_the_tip_out_of_contact_and_not_in_contact():
+    """Out of contact the tip's last ``tip_margin`` empties nothing; in contact it does."""
+    res = 0.001
+    finger = Box((0.02, 0.02, 0.06))  # tip at local z = +30 mm
+    down = make_pose(rotation_about([1, 0, 0], np.pi), [0.0, 0.0, 0.0])  # tip at z = -30 mm
+
+    def lowest_empty(tip: float, in_contact: bool) -> float:
+        vmap = VoxelMap(Grid((-0.02, -0.02, -0.04), res, (40, 40, 80)))
+        sw = Sweeper(vmap, {"distal": finger}, ["distal"],
+                     SweeperOptions(margin=0.0002, tip_margin=tip, reopen_distance=None))
+        sw.update({"distal": down}, in_contact=in_contact)
+        ijk = np.argwhere(vmap.dense(np.zeros(3, np.int64), np.array(vmap.grid.shape))
+                          == State.EMPTY)
+        return float(vmap.grid.centers(ijk)[:, 2].min())
+
+    # the tip face at z = -30 mm, shrunk by the 0.2 mm margin to -29.8 mm: the lowest
+    # voxel wholly above it is [-29, -28] mm; a 1.2 mm tip margin (face at -28.6 mm)
+    # spares that one too, but only out of contact
+    assert lowest_empty(0.0, False) == pytest.approx(-0.0285)
+    assert lowest_empty(0.0012, False) == pytest.approx(-0.0275)
+    assert lowest_empty(0.0012, True) == pytest.approx(-0.0285)
+    with pytest.raises(InvalidInputError, match="tip_margin"):
+        Sweeper(VoxelMap(Grid((0, 0, 0), res, (4, 4, 4))), {"distal": finger}, ["distal"],
+                SweeperOptions(tip_margin=0.06))
+    with pytest.raises(InvalidInputError, match="tip_margin"):
+        SweeperOptions(tip_margin=-0.001)
