@@ -135,8 +135,8 @@ class Sweeper:
         }
         self._sensing = tuple(sensing)
         # the sensing box links without their tip's last tip_margin (emptying only),
-        # each with the pose of that shorter box's frame in the link's shape frame
-        self._tipless: dict[str, tuple[LinkVoxelizer, NDArray[np.float64]]] = {}
+        # each with the shift [m] of that shorter box's centre along the link's z
+        self._tipless: dict[str, tuple[LinkVoxelizer, float]] = {}
         tip = self.options.tip_margin
         for name in self._sensing:
             shape = links[name]
@@ -146,10 +146,12 @@ class Sweeper:
                     raise InvalidInputError(
                         f"tip_margin {tip!r} m must be shorter than link {name!r} ({sz!r} m)"
                     )
-                offset = np.eye(4)
-                offset[2, 3] = -0.5 * tip
                 short = LinkVoxelizer(Box((sx, sy, sz - tip)), vmap.resolution, self.options.margin)
-                self._tipless[name] = (short, offset)
+                self._tipless[name] = (short, -0.5 * tip)
+        #: per link: its voxelizer and, for a sensing box link with a tip margin, the
+        #: tipless one with its shift (one tuple per link: this loop runs every tick)
+        self._sweep_links = [(name, link, self._tipless.get(name)) for name, link in
+                             self._links.items()]
         self._sets: list[ContactSet] = []
         self._in_contact = False
         self._last_open_corners: NDArray[np.float64] | None = None
@@ -213,11 +215,12 @@ class Sweeper:
         self.updates += 1
         emptied = contact_emptied = 0
         swept = []
-        for name, link in self._links.items():
+        for name, link, tipless in self._sweep_links:
             T = checked[name]
-            if not in_contact and name in self._tipless:
-                link, offset = self._tipless[name]
-                T = T @ offset
+            if tipless is not None and not in_contact:
+                link, dz = tipless
+                T = T.copy()
+                T[:3, 3] += dz * T[:3, 2]
             r = self.map.sweep_checked(link, T)
             emptied += r.emptied
             contact_emptied += r.contact_emptied
