@@ -182,11 +182,12 @@ SUMMARY_KEYS = (
 
 def summary(result: EpisodeResult, files: dict[str, Path]) -> str:
     """The short table ``explorer run`` prints on stdout."""
-    lines = [f"{'metric':<24} value"]
+    w = max(len(k) for k in SUMMARY_KEYS) + 1
+    lines = [f"{'metric':<{w}} value"]
     for k in SUMMARY_KEYS:
         v = result.metrics.get(k)
         s = "null" if v is None else (f"{v:.4g}" if isinstance(v, float) else str(v))
-        lines.append(f"{k:<24} {s}")
+        lines.append(f"{k:<{w}} {s}")
     if result.strategy.get("complete") is False:
         lines.append(
             f"note: the budget ended the {result.strategy.get('name')} strategy's plan early "
