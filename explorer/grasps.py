@@ -459,8 +459,7 @@ def hand_poses(
 
     Pairs too wide for the hand, and poses whose contacts miss the pads, are
     counted in ``rejected`` (by reason). Nothing here reads the map: the
-    free-space checks are the caller's (:func:`plan`, or a strategy that wants to
-    know where a grasp will need free space).
+    free-space checks are :func:`plan`'s.
     """
     opt = options
     rejected = {} if rejected is None else rejected

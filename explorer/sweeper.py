@@ -134,24 +134,22 @@ class Sweeper:
             for name, shape in links.items()
         }
         self._sensing = tuple(sensing)
-        # the sensing box links without their tip's last tip_margin (emptying only),
-        # each with the shift [m] of that shorter box's centre along the link's z
-        self._tipless: dict[str, tuple[LinkVoxelizer, float]] = {}
+        # per link (this loop runs every tick): its voxelizer and, for a sensing box
+        # link with a tip margin, the one without the tip's last tip_margin (emptying
+        # only) with the shift [m] of that shorter box's centre along the link's z
         tip = self.options.tip_margin
-        for name in self._sensing:
-            shape = links[name]
-            if tip > 0 and isinstance(shape, Box):
+        self._sweep_links: list[tuple[str, LinkVoxelizer, tuple[LinkVoxelizer, float] | None]] = []
+        for name, link in self._links.items():
+            shape, tipless = links[name], None
+            if tip > 0 and name in self._sensing and isinstance(shape, Box):
                 sx, sy, sz = shape.size
                 if tip >= sz:
                     raise InvalidInputError(
                         f"tip_margin {tip!r} m must be shorter than link {name!r} ({sz!r} m)"
                     )
                 short = LinkVoxelizer(Box((sx, sy, sz - tip)), vmap.resolution, self.options.margin)
-                self._tipless[name] = (short, -0.5 * tip)
-        #: per link: its voxelizer and, for a sensing box link with a tip margin, the
-        #: tipless one with its shift (one tuple per link: this loop runs every tick)
-        self._sweep_links = [(name, link, self._tipless.get(name)) for name, link in
-                             self._links.items()]
+                tipless = (short, -0.5 * tip)
+            self._sweep_links.append((name, link, tipless))
         self._sets: list[ContactSet] = []
         self._in_contact = False
         self._last_open_corners: NDArray[np.float64] | None = None
