@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 if TYPE_CHECKING:
-    from explorer.sweeper import Sweeper, UpdateResult
+    from explorer.sweeping.sweeper import Sweeper, UpdateResult
     from robots.finger import FingerSpec
     from robots.kinematics import FingerArmKinematics
     from sim.control import JointPath

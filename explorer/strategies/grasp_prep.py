@@ -1,6 +1,6 @@
 """``grasp``: explore an object for a parallel-jaw (Panda hand) grasp from above.
 
-A grasp planner (:mod:`explorer.grasps`) needs two things of a map: localized
+A grasp planner (:mod:`explorer.grasping.grasps`) needs two things of a map: localized
 contacts with normals on two opposite faces, and known-free space wherever the
 hand's fingers, palm, approach and closing sweep will be. The scripted
 protocol spends its time on the top face first; this strategy spends it on
@@ -22,7 +22,7 @@ Everything is laid out from the object's box (the target volume shrunk by the
 margin, the stand-in for the vision system), the hand's geometry
 (:func:`sim.hand.panda_hand_geometry`) and the finger's section, so it applies
 to objects not seen before; an object whose narrow side does not fit the hand
-opening still gets probes and clearing lines, and :mod:`explorer.grasps` will
+opening still gets probes and clearing lines, and :mod:`explorer.grasping.grasps` will
 say the pairs are too wide.
 
 Safety is the scripted strategy's: every line keeps the rigid bodies
@@ -38,7 +38,7 @@ import numpy as np
 from explorer.exceptions import InvalidInputError
 from explorer.strategies.base import DONE, Tick, _Done
 from explorer.strategies.scripted import _Z, ScriptedStrategy, _Site, _Variant
-from explorer.sweeper import Sweeper
+from explorer.sweeping.sweeper import Sweeper
 from sim.control import JointPath
 from sim.hand import panda_hand_geometry
 

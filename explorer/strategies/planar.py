@@ -41,7 +41,7 @@ from numpy.typing import NDArray
 
 from explorer.exceptions import InvalidInputError
 from explorer.strategies.base import DONE, Strategy, StrategyContext, Tick, _Done
-from explorer.sweeper import Sweeper
+from explorer.sweeping.sweeper import Sweeper
 from robots.finger import FingerSpec
 from robots.poses import make_pose
 from sim.control import JointPath

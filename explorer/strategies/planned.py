@@ -48,11 +48,11 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from explorer.contact_sets import SetStatus
-from explorer.planning_view import SweeperMapView
+from explorer.runtime.planning_view import SweeperMapView
 from explorer.strategies.base import StrategyContext, Tick, _Done
 from explorer.strategies.scripted import ScriptedStrategy, _Segment, _Site, _Variant
-from explorer.sweeper import Sweeper
+from explorer.sweeping.contact_sets import SetStatus
+from explorer.sweeping.sweeper import Sweeper
 from planners.costs import parse_cost
 from planners.costs.base import CostContext, StateBatch
 from planners.exceptions import PlannersError

@@ -7,7 +7,7 @@ from typing import ClassVar
 import numpy as np
 
 from explorer.strategies.base import Strategy, StrategyContext, Tick
-from explorer.sweeper import Sweeper
+from explorer.sweeping.sweeper import Sweeper
 from robots.finger import FingerSpec
 from robots.poses import make_pose, random_rotation
 from sim.control import JointPath

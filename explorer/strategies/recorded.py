@@ -2,10 +2,10 @@
 
 It drives the wrapped strategy unchanged (one method overridden in spirit: each
 ``next_command`` is passed through) and, every ``interval`` simulated seconds, keeps
-the indices of the map's Contact voxels. :mod:`explorer.compare` turns those samples
+the indices of the map's Contact voxels. :mod:`explorer.evaluation.compare` turns those samples
 into coverage against simulated time afterwards, with the ground truth the agent
 never sees. Samples are handed over through :func:`take_recording` by ``token``
-(the wrapper is built inside :func:`explorer.episode.run_episode`).
+(the wrapper is built inside :func:`explorer.runtime.episode.run_episode`).
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from explorer.map.voxel_map import State
 from explorer.strategies.base import DONE, Strategy, StrategyContext, Tick
-from explorer.sweeper import Sweeper
-from explorer.voxel_map import State
+from explorer.sweeping.sweeper import Sweeper
 from sim.control import JointPath
 from sim.world import Observation
 

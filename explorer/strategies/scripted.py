@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 from explorer.exceptions import InvalidInputError
 from explorer.strategies.base import Strategy, StrategyContext, Tick, _Done
 from explorer.strategies.motions import Clearance, distal_pose, line_waypoints
-from explorer.sweeper import Sweeper
+from explorer.sweeping.sweeper import Sweeper
 from robots.finger import FingerSpec, deflection_angle
 from sim.control import JointPath
 from sim.world import Observation

@@ -1,0 +1,316 @@
+"""``explorer compare``: the same objects, seeds and budget under several strategies and costs.
+
+Every combination (object x strategy x cost x seed) is one episode run by
+:func:`run_compare_task` — with :func:`explorer.runtime.episode.run_episode`, the strategy
+wrapped in :class:`explorer.strategies.recorded.RecordedStrategy` so the map's
+Contact voxels are sampled during the episode. Costs apply to strategies that take a
+``cost`` option (``planned`` and ``module:Class`` strategies); others run once with
+no cost. Written to ``out_dir``:
+
+- ``episodes/<id>/episode.json`` and ``curve.csv`` (coverage against simulated time),
+- ``compare.csv``: one row per episode (the batch table's columns),
+- ``compare.md``: per object and strategy, medians over seeds of coverage, ratios
+  to the ``random`` and ``scripted`` baselines, and the worst rigid collisions,
+  soundness violations and median planning time,
+- ``coverage_time.png``: median coverage against simulated time per strategy
+  (one panel per object).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import multiprocessing as mp
+import traceback
+import uuid
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from itertools import product
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from explorer.evaluation.batch import COLUMNS
+from explorer.io.map_io import atomic_write
+
+#: Strategies that take the ``cost`` option.
+COSTED = ("planned",)
+#: Simulated time [s] between coverage samples.
+SAMPLE_INTERVAL = 1.0
+
+
+@dataclass(frozen=True)
+class CompareTask:
+    """One episode of a comparison (JSON-ready)."""
+
+    object: str
+    strategy: str
+    cost: str
+    seed: int
+    budget: float
+    resolution: float = 0.001
+    noise: str = "none"
+
+    @property
+    def label(self) -> str:
+        """Strategy and cost, as the table and the plot name it."""
+        return self.strategy + (f" [{self.cost}]" if self.cost else "")
+
+    @property
+    def id(self) -> str:
+        """Readable, unique identifier."""
+        import hashlib
+
+        key = json.dumps(asdict(self), sort_keys=True).encode()
+        slug = "".join(ch if ch.isalnum() else "_" for ch in f"{self.object}-{self.strategy}")
+        return f"{slug[:40]}-s{self.seed}-{hashlib.sha1(key).hexdigest()[:8]}"
+
+
+def _strategy_takes_cost(name: str) -> bool:
+    return name in COSTED or name.endswith(":PlannedStrategy")
+
+
+def _resolve(name: str) -> str:
+    """Built-in name or ``module:Class`` of a strategy (``planned`` works before registration)."""
+    from explorer.strategies import available
+
+    if name == "planned" and "planned" not in available():
+        return "explorer.strategies.planned:PlannedStrategy"
+    return name
+
+
+def coverage_curve(samples: Sequence[tuple[float, np.ndarray]], placement: dict[str, Any],
+                   target: tuple[list[float], list[float]], resolution: float
+                   ) -> list[tuple[float, float]]:
+    """Coverage (ground truth: :func:`~explorer.evaluation.metrics.coverage`) of each sample.
+
+    Args:
+        samples: ``(t [s], Contact voxel indices (n, 3))`` in the episode's grid.
+        placement: the object placement of ``episode.json``.
+        target: the target volume's corners [m].
+        resolution: voxel edge [m].
+    """
+    from explorer.evaluation.metrics import Solid, coverage
+    from explorer.map.voxel_map import State, VoxelMap
+    from robots.poses import make_pose, rotation_about
+    from sim.objects import build_shape
+
+    shape = build_shape(placement)
+    if shape is None:
+        return []
+    R = rotation_about([0.0, 0.0, 1.0], float(placement.get("yaw", 0.0)))
+    solid = Solid(shape, make_pose(R, placement["position"]), str(placement.get("kind")))
+    out = []
+    for t, ijk in samples:
+        vmap = VoxelMap.from_bounds(np.asarray(target[0]), np.asarray(target[1]), resolution)
+        if len(ijk):
+            vmap.set_states(ijk, np.full(len(ijk), State.CONTACT, dtype=np.uint8))
+        out.append((float(t), float(coverage(vmap, solid) or 0.0)))
+    return out
+
+
+def run_compare_task(task: dict[str, Any], out_dir: str) -> dict[str, Any]:
+    """Run one episode with coverage sampling and write its files; its row. Never raises."""
+    t = CompareTask(**task)
+    folder = Path(out_dir) / "episodes" / t.id
+    row: dict[str, Any] = {"id": t.id, "object": t.object, "strategy": t.strategy,
+                           "cost": t.cost, "seed": t.seed, "noise": t.noise, "label": t.label}
+    try:
+        from explorer.cli.run import parse_object
+        from explorer.runtime.episode import EpisodeConfig, run_episode
+        from explorer.strategies.recorded import take_recording
+
+        token = uuid.uuid4().hex
+        inner_options = {"cost": t.cost} if t.cost else {}
+        cfg = EpisodeConfig(
+            object=parse_object(t.object),
+            strategy="explorer.strategies.recorded:RecordedStrategy",
+            strategy_options={"inner": _resolve(t.strategy), "token": token,
+                              "interval": SAMPLE_INTERVAL, "inner_options": inner_options},
+            budget=t.budget, resolution=t.resolution, seed=t.seed, noise=t.noise)
+        result = run_episode(cfg)
+        samples = take_recording(token)
+        curve = coverage_curve(samples, result.object_placement, result.target, t.resolution)
+        curve.append((float(result.metrics["sim_time_s"]), float(result.metrics["coverage"] or 0)))
+        folder.mkdir(parents=True, exist_ok=True)
+        doc = result.episode_json()
+        doc["config"]["strategy"] = t.strategy  # the wrapper only measures
+        doc["config"]["strategy_options"] = inner_options
+        text = json.dumps(doc, indent=2, sort_keys=True) + "\n"
+        atomic_write(folder / "episode.json", lambda f: f.write(text.encode()))
+        lines = "t_s,coverage\n" + "".join(f"{a:.3f},{b:.6f}\n" for a, b in curve)
+        atomic_write(folder / "curve.csv", lambda f: f.write(lines.encode()))
+        row.update({k: result.metrics.get(k) for k in COLUMNS if k in result.metrics})
+        row.update(status="ok", error="", curve=curve)
+    except Exception as exc:  # recorded; the comparison goes on
+        row.update(status="failed", error=f"{type(exc).__name__}: {exc}",
+                   traceback=traceback.format_exc(), curve=[])
+    return row
+
+
+def _star(args: tuple[dict[str, Any], str]) -> dict[str, Any]:
+    return run_compare_task(*args)
+
+
+def tasks_of(objects: Sequence[str], strategies: Sequence[str], seeds: Sequence[int],
+             budget: float, costs: Sequence[str] | None = None) -> list[CompareTask]:
+    """Every combination, in a fixed order; costs only for strategies that take one."""
+    out = []
+    for o, s in product(objects, strategies):
+        cs = list(costs) if (costs and _strategy_takes_cost(s)) else [""]
+        for c, seed in product(cs, seeds):
+            out.append(CompareTask(o, s, c, int(seed), float(budget)))
+    return out
+
+
+def compare(objects: list[str], strategies: list[str], seeds: list[int], budget: float,
+            out_dir: Path, costs: list[str] | None = None, workers: int = 1) -> dict[str, Any]:
+    """Run the comparison and write its table (CSV, Markdown) and plot; see the module doc.
+
+    Returns:
+        ``{"rows": [...], "summary": [...], "files": {"csv", "markdown", "plot"}}``.
+    """
+    from explorer.cli.run import parse_object
+    from explorer.exceptions import InvalidInputError
+
+    if not (objects and strategies and seeds):
+        raise InvalidInputError("compare needs at least one object, strategy and seed")
+    if not budget > 0:
+        raise InvalidInputError(f"budget must be a positive number of seconds, got {budget!r}")
+    for o in objects:
+        parse_object(o)  # a bad object fails before anything runs
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    tasks = tasks_of(objects, strategies, seeds, budget, costs)
+    payloads = [(asdict(t), str(out)) for t in tasks]
+    if workers <= 1:
+        rows = [_star(p) for p in payloads]
+    else:
+        from sim.quiet import import_pybullet_quietly
+
+        with mp.get_context("spawn").Pool(workers, import_pybullet_quietly) as pool:
+            rows = pool.map(_star, payloads, chunksize=1)
+    summary = summarize(rows)
+    files = {"csv": out / "compare.csv", "markdown": out / "compare.md",
+             "plot": out / "coverage_time.png"}
+    _write_csv(rows, files["csv"])
+    text = markdown(summary, budget, seeds)
+    atomic_write(files["markdown"], lambda f: f.write(text.encode()))
+    plot(rows, files["plot"])
+    return {"rows": rows, "summary": summary, "files": files}
+
+
+def _write_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
+    cols = ["label", *COLUMNS]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=cols, extrasaction="ignore")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in cols})
+    data = buf.getvalue().encode()
+    atomic_write(path, lambda f: f.write(data))
+
+
+def _median(values: Sequence[float | None]) -> float | None:
+    v = [float(x) for x in values if x is not None]
+    return float(np.median(v)) if v else None
+
+
+def summarize(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per object and strategy label: medians over seeds, baselines' ratios, worst safety."""
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((r["object"], r["label"]), []).append(r)
+    base = {(o, lab): _median([r.get("coverage") for r in rs if r["status"] == "ok"])
+            for (o, lab), rs in groups.items()}
+    out = []
+    for (o, lab), rs in groups.items():
+        ok = [r for r in rs if r["status"] == "ok"]
+        cov = _median([r.get("coverage") for r in ok])
+        entry: dict[str, Any] = {
+            "object": o, "label": lab, "episodes": len(rs), "failed": len(rs) - len(ok),
+            "coverage_median": cov,
+            "coverage_min": min((r["coverage"] for r in ok if r.get("coverage") is not None),
+                                default=None),
+            "rigid_collisions_max": max((r.get("rigid_collisions") or 0 for r in ok), default=None),
+            "soundness_violations_max": max(
+                (r.get("soundness_violations") or 0 for r in ok), default=None),
+            "finger_penetration_max_mm": max(
+                (r["finger_penetration_max_mm"] for r in ok
+                 if r.get("finger_penetration_max_mm") is not None), default=None),
+            "planning_time_p50_s_max": max(
+                (r["planning_time_p50_s"] for r in ok if r.get("planning_time_p50_s") is not None),
+                default=None),
+            "localized_median": _median([r.get("contact_sets_localized") for r in ok]),
+        }
+        for b in ("random", "scripted"):
+            ref = base.get((o, b))
+            entry[f"vs_{b}"] = (cov / ref if cov is not None and ref else None)
+        out.append(entry)
+    return out
+
+
+def _fmt(v: Any, spec: str = ".4f") -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, float):
+        return format(v, spec)
+    return str(v)
+
+
+def markdown(summary: Sequence[dict[str, Any]], budget: float, seeds: Sequence[int]) -> str:
+    """The comparison table in Markdown."""
+    head = ("| object | strategy | episodes | coverage (median) | coverage (min) | x random "
+            "| x scripted | localized (median) | rigid collisions (max) "
+            "| soundness violations (max) | finger penetration [mm] (max) "
+            "| planning p50 [s] (max) |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|\n")
+    lines = [
+        f"Budget {budget:g} s simulated, seeds {list(seeds)}; medians over seeds.\n\n", head]
+    for e in summary:
+        lines.append(
+            f"| {e['object']} | {e['label']} | {e['episodes']}"
+            f"{' (' + str(e['failed']) + ' failed)' if e['failed'] else ''} "
+            f"| {_fmt(e['coverage_median'])} | {_fmt(e['coverage_min'])} "
+            f"| {_fmt(e['vs_random'], '.2f')} | {_fmt(e['vs_scripted'], '.2f')} "
+            f"| {_fmt(e['localized_median'], '.1f')} | {_fmt(e['rigid_collisions_max'])} "
+            f"| {_fmt(e['soundness_violations_max'])} "
+            f"| {_fmt(e['finger_penetration_max_mm'], '.2f')} "
+            f"| {_fmt(e['planning_time_p50_s_max'], '.3f')} |\n")
+    return "".join(lines)
+
+
+def plot(rows: Sequence[dict[str, Any]], path: Path) -> Path:
+    """Median coverage against simulated time per strategy label, one panel per object."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    objects = sorted({r["object"] for r in rows})
+    labels = sorted({r["label"] for r in rows})
+    fig, axes = plt.subplots(1, max(1, len(objects)), figsize=(4 * max(1, len(objects)), 3.4),
+                             layout="constrained", squeeze=False)
+    for ax, o in zip(axes[0], objects, strict=False):
+        for lab in labels:
+            curves = [r["curve"] for r in rows
+                      if r["object"] == o and r["label"] == lab and r.get("curve")]
+            if not curves:
+                continue
+            t_end = max(c[-1][0] for c in curves)
+            grid = np.linspace(0.0, t_end, 61)
+            ys = [np.interp(grid, [p[0] for p in c], [p[1] for p in c]) for c in curves]
+            ax.plot(grid, np.median(ys, axis=0), label=lab)
+        ax.set_title(o)
+        ax.set_xlabel("simulated time [s]")
+        ax.set_ylabel("coverage")
+    axes[0][0].legend(fontsize=7)
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=100))
+    plt.close(fig)
+    return path
+
+
+__all__ = ["CompareTask", "compare", "coverage_curve", "markdown", "plot", "run_compare_task",
+           "summarize", "tasks_of"]

@@ -1,0 +1,172 @@
+"""``map.npz`` (schema ``voxel-map/1``): atomic save and validating load.
+
+The contract (DESIGN.md): ``schema`` (str), ``resolution`` (float64),
+``origin`` (float64 (3,), outer corner of voxel (0, 0, 0) of ``states``),
+``states`` (uint8 (nx, ny, nz), 0..3). ``states`` covers the sub-box that
+holds every voxel that is not Unexplored (or one voxel if there is none).
+
+Extra keys written here: ``target_origin`` and ``target_shape`` (the full
+target volume, so a loaded map has its original extent), and the contact sets
+(``set_status`` as uint8 codes, ``set_offsets``/``set_voxels`` as a ragged array
+of linear keys into the target grid, ``set_normals``, ``set_spans``).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import zipfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from explorer.exceptions import MapFormatError
+from explorer.map.voxel_map import Grid, VoxelMap
+from explorer.sweeping.contact_sets import ContactSet, SetStatus
+
+SCHEMA = "voxel-map/1"
+STATUS_CODES = {
+    SetStatus.OPEN: 0,
+    SetStatus.LOCALIZED: 1,
+    SetStatus.BOUNDING: 2,
+    SetStatus.FALSE: 3,
+}
+
+
+def map_arrays(vmap: VoxelMap, sets: Sequence[ContactSet] = ()) -> dict[str, NDArray]:
+    """The arrays of ``map.npz`` for ``vmap`` (and its contact sets)."""
+    g = vmap.grid
+    bounds = vmap.explored_bounds()
+    if bounds is None:
+        lo, hi = np.zeros(3, np.int64), np.ones(3, np.int64)
+    else:
+        lo, hi = bounds
+    states = vmap.dense(lo, hi)
+    sizes = np.array([s.size for s in sets], dtype=np.int64)
+    nan3 = np.full(3, np.nan)
+    return {
+        "schema": np.array(SCHEMA),
+        "resolution": np.array(g.resolution, dtype=np.float64),
+        "origin": g.origin_array + lo * g.resolution,
+        "states": states,
+        "target_origin": g.origin_array,
+        "target_shape": np.asarray(g.shape, dtype=np.int64),
+        "set_status": np.array([STATUS_CODES[s.status] for s in sets], dtype=np.uint8),
+        "set_offsets": np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64),
+        "set_voxels": (
+            np.concatenate([s.voxels for s in sets]) if sets else np.empty(0, np.int64)
+        ).astype(np.int64),
+        "set_normals": np.array(
+            [s.normal if s.normal is not None else nan3 for s in sets], dtype=np.float64
+        ).reshape(-1, 3),
+        "set_spans": np.array(
+            [np.nan if s.span is None else s.span for s in sets], dtype=np.float64
+        ),
+    }
+
+
+def atomic_write(path: Path, write: object) -> None:
+    """Call ``write(file)`` on a temporary file beside ``path``, then rename it over ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)  # type: ignore[operator]
+            f.flush()
+            os.fsync(f.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual permissions
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save_map(path: str | Path, vmap: VoxelMap, sets: Sequence[ContactSet] = ()) -> Path:
+    """Write ``map.npz`` atomically (compressed); returns the path.
+
+    The bytes depend only on the map: numpy stamps every member with the fixed
+    zip epoch (1980-01-01), not the current time.
+    """
+    arrays = map_arrays(vmap, sets)
+    p = Path(path)
+    atomic_write(p, lambda f: np.savez_compressed(f, **arrays))  # type: ignore[arg-type]
+    return p
+
+
+def _fail(path: Path, why: str) -> MapFormatError:
+    return MapFormatError(f"{path}: {why}")
+
+
+def read_map_arrays(path: str | Path) -> dict[str, NDArray]:
+    """Load and validate the arrays of a ``map.npz``.
+
+    Raises:
+        MapFormatError: missing file, not an npz, pickled objects, another schema,
+            or keys with the wrong dtype, shape or values.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise _fail(p, "no such file")
+    if not zipfile.is_zipfile(p):
+        raise _fail(p, "not a readable npz file (not a zip archive)")
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except ValueError as exc:
+        raise _fail(p, f"refused to load (pickled objects are not allowed): {exc}") from exc
+    except (OSError, zipfile.BadZipFile, EOFError) as exc:
+        raise _fail(p, f"not a readable npz file: {exc}") from exc
+    for key in ("schema", "resolution", "origin", "states"):
+        if key not in arrays:
+            raise _fail(p, f"missing key {key!r} (has {sorted(arrays)})")
+    schema = arrays["schema"]
+    if schema.dtype.kind != "U" or schema.shape != () or str(schema) != SCHEMA:
+        raise _fail(p, f"schema is {schema!r}, expected {SCHEMA!r}")
+    res = arrays["resolution"]
+    if res.dtype != np.float64 or res.shape != () or not np.isfinite(res) or float(res) <= 0:
+        raise _fail(p, f"resolution must be a positive float64 scalar, got {res!r}")
+    origin = arrays["origin"]
+    if origin.dtype != np.float64 or origin.shape != (3,) or not np.all(np.isfinite(origin)):
+        raise _fail(p, f"origin must be 3 finite float64 values, got {origin!r}")
+    states = arrays["states"]
+    if states.dtype != np.uint8 or states.ndim != 3 or 0 in states.shape:
+        raise _fail(
+            p, f"states must be a non-empty 3-D uint8 array, got {states.dtype} {states.shape}"
+        )
+    if states.size and int(states.max()) > 3:
+        raise _fail(p, f"states must be 0..3, found {int(states.max())}")
+    return arrays
+
+
+def load_map(path: str | Path) -> tuple[VoxelMap, dict[str, NDArray]]:
+    """Load a ``map.npz`` into a :class:`VoxelMap` over its target volume.
+
+    Returns the map and all arrays of the file (for the extra keys).
+    """
+    p = Path(path)
+    a = read_map_arrays(p)
+    res = float(a["resolution"])
+    states = a["states"]
+    if "target_origin" in a and "target_shape" in a:
+        t_origin = a["target_origin"]
+        t_shape = a["target_shape"]
+        if t_origin.shape != (3,) or t_shape.shape != (3,) or np.any(t_shape <= 0):
+            raise _fail(p, "target_origin/target_shape are malformed")
+        grid = Grid(tuple(map(float, t_origin)), res, tuple(int(v) for v in t_shape))  # type: ignore[arg-type]
+        offset = np.rint((a["origin"] - t_origin) / res).astype(np.int64)
+        if np.any(offset < 0) or np.any(offset + states.shape > t_shape):
+            raise _fail(p, "states do not lie inside the target volume")
+    else:
+        grid = Grid(tuple(map(float, a["origin"])), res, tuple(int(v) for v in states.shape))  # type: ignore[arg-type]
+        offset = np.zeros(3, np.int64)
+    vmap = VoxelMap(grid)
+    ijk = np.argwhere(states != 0).astype(np.int64)
+    if len(ijk):
+        vmap.set_states(ijk + offset, states[ijk[:, 0], ijk[:, 1], ijk[:, 2]])
+        vmap.compact()
+    return vmap, a

@@ -1,0 +1,144 @@
+"""Contact sets: the voxels that may hold one detected contact (Algorithm 1, step 3).
+
+A set opens when the finger reports contact, holding every voxel that touches
+the sensing link's surface and is not yet Empty. Later motion removes the
+voxels that come inside the finger (step 4). It ends (step 5) as
+
+- ``LOCALIZED`` when its extent — the largest distance between two of its voxel
+  centres — falls to the span threshold (6A; its voxels become Contact),
+- ``BOUNDING`` when the caller closes it because no motion can narrow it (6B;
+  its voxels stay PossibleContact and bound the object from outside), or
+- ``FALSE`` when it empties entirely: there was no contact in it after all.
+
+A localized set keeps narrowing if the finger passes through it again.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numba as nb
+import numpy as np
+from numpy.typing import NDArray
+
+from explorer.map.voxel_map import Grid
+
+
+class SetStatus(StrEnum):
+    """Where a contact set stands in Algorithm 1."""
+
+    OPEN = "open"
+    LOCALIZED = "localized"
+    BOUNDING = "bounding"
+    FALSE = "false"
+
+
+@dataclass
+class ContactSet:
+    """One contact set.
+
+    Attributes:
+        id: number of the set, in order of opening (from 0).
+        t_opened: time [s] of the observation that opened it.
+        link: name of the sensing link that reported the contact.
+        link_pose: world pose (4x4, read-only) of that link's shape frame then.
+        voxels: sorted linear keys (see :meth:`Grid.linear`) of its voxels (read-only).
+        initial_size: voxels it opened with.
+        status: where it stands.
+        span: largest distance [m] between two of its voxel centres, once localized.
+        normal: estimated outward unit normal of the object's surface (the finger's
+            surface normal at the contact, reversed), once localized (paper V-D).
+        t_closed: time [s] it was localized, closed or found false.
+    """
+
+    id: int
+    t_opened: float
+    link: str
+    link_pose: NDArray[np.float64]
+    voxels: NDArray[np.int64]
+    initial_size: int
+    status: SetStatus = SetStatus.OPEN
+    span: float | None = None
+    normal: NDArray[np.float64] | None = None
+    t_closed: float | None = None
+    _dirty: bool = field(default=True, repr=False)
+    lo: NDArray[np.int64] = field(default_factory=lambda: np.zeros(3, np.int64), repr=False)
+    hi: NDArray[np.int64] = field(default_factory=lambda: np.zeros(3, np.int64), repr=False)
+
+    def set_voxels(self, keys: NDArray[np.int64], grid: Grid) -> None:
+        """Replace the voxels (sorted linear keys) and their index bounds (lo, hi exclusive)."""
+        self.voxels = freeze(keys)
+        self._dirty = True
+        if len(keys):
+            ijk = grid.unlinear(keys)
+            self.lo, self.hi = ijk.min(axis=0), ijk.max(axis=0) + 1
+        else:
+            self.lo, self.hi = np.zeros(3, np.int64), np.zeros(3, np.int64)
+
+    @property
+    def size(self) -> int:
+        """Voxels left in the set."""
+        return len(self.voxels)
+
+    @property
+    def active(self) -> bool:
+        """True while motion can still narrow it (open or localized)."""
+        return self.status in (SetStatus.OPEN, SetStatus.LOCALIZED)
+
+
+def freeze(a: NDArray) -> NDArray:
+    """Read-only copy of ``a``."""
+    out = np.array(a, copy=True)
+    out.setflags(write=False)
+    return out
+
+
+@nb.njit(cache=True)
+def _max_pair_distance(points, stop_above):
+    """Largest pairwise distance, or the first one found above ``stop_above``."""
+    best = 0.0
+    stop2 = stop_above * stop_above
+    n = points.shape[0]
+    for a in range(n):
+        for b in range(a + 1, n):
+            dx = points[a, 0] - points[b, 0]
+            dy = points[a, 1] - points[b, 1]
+            dz = points[a, 2] - points[b, 2]
+            d = dx * dx + dy * dy + dz * dz
+            if d > best:
+                best = d
+                if best > stop2:
+                    return np.sqrt(best)
+    return np.sqrt(best)
+
+
+def span_within(centers: NDArray[np.float64], threshold: float) -> tuple[bool, float]:
+    """Whether the largest distance between ``centers`` is <= ``threshold`` [m].
+
+    Returns ``(within, span)``: ``span`` is the exact largest distance when
+    ``within``; otherwise a distance above the threshold that proves it.
+    """
+    if len(centers) <= 1:
+        return True, 0.0
+    lo, hi = centers.min(axis=0), centers.max(axis=0)
+    side = float(np.max(hi - lo))
+    if side > threshold:
+        return False, side
+    d = _max_pair_distance(np.ascontiguousarray(centers), threshold)
+    return bool(d <= threshold), float(d)
+
+
+def span_of(centers: NDArray[np.float64]) -> float:
+    """Exact largest distance [m] between two of ``centers``."""
+    if len(centers) <= 1:
+        return 0.0
+    return float(_max_pair_distance(np.ascontiguousarray(centers), np.inf))
+
+
+def span_reference(centers: NDArray[np.float64]) -> float:
+    """Pure-numpy twin of :func:`span_of` (quadratic memory; small sets only)."""
+    if len(centers) <= 1:
+        return 0.0
+    d = centers[:, None, :] - centers[None, :, :]
+    return float(np.sqrt((d * d).sum(axis=2).max()))

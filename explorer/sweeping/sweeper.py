@@ -1,0 +1,394 @@
+"""The Space-Sweeping algorithm (Jentoft & Howe, Algorithm 1, steps 1-7).
+
+Each :meth:`Sweeper.update` takes the world poses of the finger's links and the
+contact flag of one instant and
+
+1. empties every voxel wholly inside a link shrunk by the margin (step 2), and out of
+   contact by ``tip_margin`` more at the sensing links' tips;
+2. removes those voxels from every active contact set (step 4), finds the sets
+   that emptied entirely (false contacts), and localizes the sets whose extent
+   fell to the span threshold (step 6A: their voxels become Contact);
+3. on contact onset — and, while contact lasts, each time the sensing link has
+   moved ``reopen_distance`` since the last set opened — opens a new set of the
+   non-Empty voxels touching the sensing link's surface (step 3).
+
+Step 7B is the caller's: :meth:`Sweeper.close_bounding` ends a set that no
+remaining motion can narrow, leaving its voxels PossibleContact.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from explorer.exceptions import InvalidInputError
+from explorer.map.kernels_ref import candidate_box
+from explorer.map.link_voxels import LinkVoxelizer
+from explorer.map.voxel_map import State, VoxelMap
+from explorer.sweeping.contact_model import FrictionCone, TorqueReading
+from explorer.sweeping.contact_sets import ContactSet, SetStatus, freeze, span_within
+from robots.poses import as_pose_fast, invert
+from robots.shapes import Box, Shape
+
+
+@dataclass(frozen=True)
+class SweeperOptions:
+    """Options of :class:`Sweeper`.
+
+    Attributes:
+        margin: safety margin [m]: links are shrunk by it before voxels are
+            emptied and grown by it when contact candidates are collected. It
+            must cover the error of the measured link poses (sensor noise) and
+            how far the simulator lets links penetrate objects.
+        span_threshold: a set whose largest voxel-centre distance is at most this
+            [m] is a localized contact (the paper used 40 mm with 1 mm voxels).
+        reopen_distance: while contact persists, open a new set each time some
+            corner of the sensing link's bounds has moved this far [m] since the
+            last set opened; ``None`` opens sets only at contact onset.
+        contact_model: when given, and the update carries a
+            :class:`~explorer.sweeping.contact_model.TorqueReading`, a new set keeps only
+            the candidates where a single contact within the friction cone could
+            have bent the joint the measured way, and (when the reading carries
+            an earlier pose) moved the way the finger did (paper Fig. 6).
+            ``None``: every candidate, as in Algorithm 1.
+        tip_margin: extra margin [m] at the tip (the +z end of a sensing box
+            link) while no contact is detected: a force whose line passes near
+            the compliant joint (the tip pushed along the finger, or an edge
+            meeting a tip edge) barely bends it, and the link may be sinking
+            into an object unseen; the tip's last ``tip_margin`` then empties
+            nothing. In a detected contact the joint is bent, the force has a
+            lever and the link does not sink, so the whole link (shrunk by
+            ``margin``) empties as usual.
+    """
+
+    margin: float = 0.0005
+    span_threshold: float = 0.040
+    reopen_distance: float | None = 0.002
+    contact_model: FrictionCone | None = None
+    tip_margin: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("margin", "span_threshold", "tip_margin"):
+            v = getattr(self, name)
+            if not isinstance(v, int | float) or not np.isfinite(v) or v < 0:
+                raise InvalidInputError(
+                    f"SweeperOptions.{name} must be a length >= 0 [m], got {v!r}"
+                )
+        r = self.reopen_distance
+        if r is not None and (not np.isfinite(r) or r <= 0):
+            raise InvalidInputError(
+                f"SweeperOptions.reopen_distance must be > 0 [m] or None, got {r!r}"
+            )
+
+
+@dataclass(frozen=True)
+class UpdateResult:
+    """What one :meth:`Sweeper.update` did.
+
+    Attributes:
+        emptied: voxels that became Empty.
+        opened: id of the set opened, or None.
+        localized: ids of sets localized in this update.
+        falsified: ids of sets that emptied entirely in this update.
+    """
+
+    emptied: int
+    opened: int | None
+    localized: tuple[int, ...]
+    falsified: tuple[int, ...]
+
+
+class Sweeper:
+    """Algorithm 1 over a :class:`VoxelMap`.
+
+    Args:
+        vmap: the map to update (Unexplored where nothing is known yet).
+        links: the finger's link shapes by name, each in its own shape frame.
+        sensing: names of the links whose contact the finger senses (the links
+            beyond the compliant joint).
+        options: margins and thresholds.
+    """
+
+    def __init__(
+        self,
+        vmap: VoxelMap,
+        links: Mapping[str, Shape],
+        sensing: Sequence[str],
+        options: SweeperOptions | None = None,
+    ) -> None:
+        self.options = options or SweeperOptions()
+        if not links:
+            raise InvalidInputError("a finger needs at least one link")
+        unknown = [s for s in sensing if s not in links]
+        if not sensing or unknown:
+            raise InvalidInputError(
+                f"sensing links {list(sensing)} must be a non-empty subset of {sorted(links)}"
+            )
+        self.map = vmap
+        # prepared at the map's resolution, so the map's own check can be skipped
+        self._links = {
+            name: LinkVoxelizer(shape, vmap.resolution, self.options.margin)
+            for name, shape in links.items()
+        }
+        self._sensing = tuple(sensing)
+        # per link (this loop runs every tick): its voxelizer and, for a sensing box
+        # link with a tip margin, the one without the tip's last tip_margin (emptying
+        # only) with the shift [m] of that shorter box's centre along the link's z
+        tip = self.options.tip_margin
+        self._sweep_links: list[tuple[str, LinkVoxelizer, tuple[LinkVoxelizer, float] | None]] = []
+        for name, link in self._links.items():
+            shape, tipless = links[name], None
+            if tip > 0 and name in self._sensing and isinstance(shape, Box):
+                sx, sy, sz = shape.size
+                if tip >= sz:
+                    raise InvalidInputError(
+                        f"tip_margin {tip!r} m must be shorter than link {name!r} ({sz!r} m)"
+                    )
+                short = LinkVoxelizer(Box((sx, sy, sz - tip)), vmap.resolution, self.options.margin)
+                tipless = (short, -0.5 * tip)
+            self._sweep_links.append((name, link, tipless))
+        self._sets: list[ContactSet] = []
+        self._in_contact = False
+        self._last_open_corners: NDArray[np.float64] | None = None
+        self.updates = 0
+        #: candidate voxels the contact model dropped, over all sets opened
+        self.candidates_dropped = 0
+        #: sets opened with every candidate because the model admitted none of them
+        self.model_fallbacks = 0
+
+    # -- read access ----------------------------------------------------------------
+    @property
+    def sets(self) -> tuple[ContactSet, ...]:
+        """Every contact set opened so far, in order."""
+        return tuple(self._sets)
+
+    def sets_with(self, status: SetStatus) -> list[ContactSet]:
+        """The sets in ``status``."""
+        return [s for s in self._sets if s.status is status]
+
+    @property
+    def link_names(self) -> tuple[str, ...]:
+        """Names of the finger links the sweeper expects poses for."""
+        return tuple(self._links)
+
+    def stats(self) -> dict[str, int]:
+        """Counts for ``episode.json``: contacts detected, false, localized, bounding."""
+        by = {st: 0 for st in SetStatus}
+        for s in self._sets:
+            by[s.status] += 1
+        return {
+            "contact_candidates_dropped": self.candidates_dropped,
+            "contact_model_fallbacks": self.model_fallbacks,
+            "contacts_detected": len(self._sets),
+            "false_contacts": by[SetStatus.FALSE],
+            "contact_sets_localized": by[SetStatus.LOCALIZED],
+            "contact_sets_bounding": by[SetStatus.BOUNDING],
+            "contact_sets_open": by[SetStatus.OPEN],
+        }
+
+    # -- the algorithm ------------------------------------------------------------------
+    def update(
+        self,
+        poses: Mapping[str, ArrayLike],
+        in_contact: bool,
+        t: float = 0.0,
+        torque: TorqueReading | None = None,
+    ) -> UpdateResult:
+        """Apply one instant: link world poses (4x4 each) and the contact flag.
+
+        ``torque`` is the measured contact torque, in the shape frame of the
+        first sensing link; it is used only with ``options.contact_model``.
+
+        Raises:
+            InvalidInputError: a link's pose is missing.
+            robots.exceptions.InvalidPoseError: a pose is not a rigid transform.
+        """
+        missing = [n for n in self._links if n not in poses]
+        if missing:
+            raise InvalidInputError(f"no pose given for finger links {missing}")
+        checked = {n: as_pose_fast(poses[n], f"pose of link {n!r}") for n in self._links}
+        self.updates += 1
+        emptied = contact_emptied = 0
+        swept = []
+        for name, link, tipless in self._sweep_links:
+            T = checked[name]
+            if tipless is not None and not in_contact:
+                link, dz = tipless
+                T = T.copy()
+                T[:3, 3] += dz * T[:3, 2]
+            r = self.map.sweep_checked(link, T)
+            emptied += r.emptied
+            contact_emptied += r.contact_emptied
+            if r.contact_emptied:
+                swept.append(candidate_box(self.map.grid, link, T))
+        falsified: list[int] = []
+        if contact_emptied:
+            falsified = self._narrow(swept, t)
+        opened = None
+        if in_contact and self._should_open(checked):
+            opened = self._open(checked, t, torque)
+        self._in_contact = bool(in_contact)
+        localized = self._classify(t)
+        return UpdateResult(emptied, opened, tuple(localized), tuple(falsified))
+
+    def close_bounding(self, set_id: int, t: float = 0.0) -> None:
+        """Step 7B: end open set ``set_id`` as a bounding surface.
+
+        Raises:
+            InvalidInputError: no such set, or it is not open.
+        """
+        if not 0 <= set_id < len(self._sets):
+            raise InvalidInputError(f"no contact set {set_id} (there are {len(self._sets)})")
+        s = self._sets[set_id]
+        if s.status is not SetStatus.OPEN:
+            raise InvalidInputError(f"contact set {set_id} is {s.status.value}, not open")
+        s.status = SetStatus.BOUNDING
+        s.t_closed = t
+        if s.size:
+            g = self.map.grid
+            s.normal = self._normal(s, g.centers(g.unlinear(s.voxels)))
+
+    # -- steps ------------------------------------------------------------------------
+    def _narrow(self, swept: list[tuple[NDArray, NDArray]], t: float) -> list[int]:
+        grid = self.map.grid
+        falsified = []
+        for s in self._sets:
+            if s.status is SetStatus.FALSE:
+                continue
+            if not any(np.all(s.lo < hi) and np.all(lo < s.hi) for lo, hi in swept):
+                continue
+            states = self.map.states_at(grid.unlinear(s.voxels))
+            keep = states != State.EMPTY
+            if keep.all():
+                continue
+            s.set_voxels(s.voxels[keep], grid)
+            if s.size == 0:
+                s.status = SetStatus.FALSE
+                s.t_closed = t
+                falsified.append(s.id)
+        return falsified
+
+    def _corners(self, poses: Mapping[str, NDArray[np.float64]]) -> NDArray[np.float64]:
+        out = []
+        for name in self._sensing:
+            link = self._links[name]
+            T = poses[name]
+            c = np.array(np.meshgrid(*[[-1.0, 1.0]] * 3)).reshape(3, -1).T * link.bbox_half
+            out.append((c + link.bbox_center) @ T[:3, :3].T + T[:3, 3])
+        return np.concatenate(out)
+
+    def _should_open(self, poses: Mapping[str, NDArray[np.float64]]) -> bool:
+        if not self._in_contact:
+            return True
+        r = self.options.reopen_distance
+        if r is None or self._last_open_corners is None:
+            return False
+        moved = np.linalg.norm(self._corners(poses) - self._last_open_corners, axis=1).max()
+        return bool(moved >= r)
+
+    def _open(
+        self,
+        poses: Mapping[str, NDArray[np.float64]],
+        t: float,
+        torque: TorqueReading | None = None,
+    ) -> int | None:
+        grid = self.map.grid
+        keys = []
+        admitted = []
+        model = self.options.contact_model if torque is not None else None
+        T0 = poses[self._sensing[0]]
+        for name in self._sensing:
+            link = self._links[name]
+            T = poses[name]
+            lo, hi = candidate_box(grid, link, T, grow=link.margin + grid.resolution)
+            if np.any(hi <= lo):
+                continue
+            # only voxels not yet Empty can join the set: test just those
+            ijk = np.argwhere(self.map.dense(lo, hi) != State.EMPTY).astype(np.int64) + lo
+            if len(ijk) == 0:
+                continue
+            R = np.ascontiguousarray(T[:3, :3])
+            p = np.ascontiguousarray(T[:3, 3])
+            centers = grid.centers(ijk)
+            touching = link.touches(R, p, centers)
+            keys.append(grid.linear(ijk[touching]))
+            if model is not None and torque is not None:
+                local = link.local_coordinates(R, p, centers[touching])
+                to_reading = None if name == self._sensing[0] else invert(T0) @ T
+                ok = model.admits_voxels(
+                    link.shape, local, grid.resolution, link.margin, torque, to_reading
+                )
+                admitted.append(keys[-1][ok])
+        self._last_open_corners = self._corners(poses)
+        voxels = np.unique(np.concatenate(keys)) if keys else np.empty(0, np.int64)
+        if model is not None and len(voxels):
+            kept = np.unique(np.concatenate(admitted))
+            if len(kept):
+                self.candidates_dropped += len(voxels) - len(kept)
+                voxels = kept
+            else:  # the single-contact model explains none: keep them all (sound)
+                self.model_fallbacks += 1
+        if len(voxels) == 0:
+            # Every candidate is already known Empty: the contact contradicts the map
+            # (a false reading); record it as a set that is false from the start.
+            s = ContactSet(
+                len(self._sets),
+                t,
+                self._sensing[0],
+                freeze(poses[self._sensing[0]]),
+                freeze(voxels),
+                0,
+                SetStatus.FALSE,
+                t_closed=t,
+            )
+            self._sets.append(s)
+            return s.id
+        ijk = grid.unlinear(voxels)
+        current = self.map.states_at(ijk)
+        self.map.set_states(ijk, np.maximum(current, State.POSSIBLE_CONTACT))
+        name = self._sensing[0]
+        s = ContactSet(len(self._sets), t, name, freeze(poses[name]), freeze(voxels), len(voxels))
+        s.set_voxels(voxels, grid)
+        self._sets.append(s)
+        return s.id
+
+    def _classify(self, t: float) -> list[int]:
+        grid = self.map.grid
+        localized = []
+        thr = self.options.span_threshold
+        for s in self._sets:
+            if not s._dirty or s.status not in (SetStatus.OPEN, SetStatus.LOCALIZED):
+                continue
+            s._dirty = False
+            centers = grid.centers(grid.unlinear(s.voxels))
+            within, span = span_within(centers, thr)
+            if s.status is SetStatus.LOCALIZED:
+                s.span = span
+                s.normal = self._normal(s, centers)
+                continue
+            if within:
+                s.status = SetStatus.LOCALIZED
+                s.span = span
+                s.t_closed = t
+                s.normal = self._normal(s, centers)
+                self.map.set_states(grid.unlinear(s.voxels), State.CONTACT)
+                localized.append(s.id)
+        return localized
+
+    def _normal(self, s: ContactSet, centers: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Object surface normal: the finger's outward surface normal there, reversed.
+
+        The mean of the finger's outward normals at the surface points nearest each
+        of the set's voxels, in the link's pose when the set opened (the centroid
+        alone can lie inside the link, nearest the wrong face).
+        """
+        T = s.link_pose
+        local = (centers - T[:3, 3]) @ T[:3, :3]
+        n_local = self._links[s.link].shape.normals(local).mean(axis=0)
+        norm = float(np.linalg.norm(n_local))
+        if norm < 1e-9:  # opposite faces cancel: no direction can be claimed
+            return freeze(np.full(3, np.nan))
+        return freeze(-(T[:3, :3] @ (n_local / norm)))

@@ -1,0 +1,171 @@
+"""`explorer run`: files, determinism, bad flags, interruption."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from explorer import cli
+from explorer.cli.run import parse_object
+from explorer.exceptions import InvalidInputError
+from explorer.io.map_io import read_map_arrays
+
+FAST = ["--strategy", "random", "--budget", "2", "--quiet"]
+
+
+def test_run_writes_the_three_files_and_same_seed_gives_same_bytes(tmp_path, capsys):
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert cli.main(["run", *FAST, "--seed", "3", "--noise", "paper", "--out", str(a)]) == 0
+    out = capsys.readouterr().out
+    assert "soundness_violations" in out and str(a) in out
+    assert cli.main(["run", *FAST, "--seed", "3", "--noise", "paper", "--out", str(b)]) == 0
+    assert sorted(p.name for p in a.iterdir()) == ["episode.json", "map.npz", "map.png"]
+    assert (a / "map.npz").read_bytes() == (b / "map.npz").read_bytes()
+    ep = json.loads((a / "episode.json").read_text())
+    m = ep["metrics"]
+    for key in (
+        "soundness_violations",
+        "contact_error_max_mm",
+        "contact_error_mean_mm",
+        "coverage",
+        "contacts_detected",
+        "false_contacts",
+        "contact_sets_localized",
+        "contact_sets_bounding",
+        "rigid_collisions",
+        "finger_penetration_max_mm",
+        "map_nodes",
+        "map_bytes",
+        "sim_time_s",
+        "wall_time_s",
+        "real_time_factor",
+        "planning_time_p50_s",
+    ):
+        assert key in m
+    assert m["soundness_violations"] == 0
+    assert m["finger_penetration_max_mm"] >= 0.0
+    assert m["planning_time_p50_s"] is None  # no planner in this strategy: null, not invented
+    assert ep["config"]["seed"] == 3 and ep["config"]["noise"] == "paper"
+    assert ep["object"]["kind"] == "box" and len(ep["object"]["position"]) == 3
+    arrays = read_map_arrays(a / "map.npz")
+    assert arrays["states"].dtype == np.uint8
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--object", "teapot"],
+        ["--object", "box:0.1,0.2"],
+        ["--object", "sphere:-1"],
+        ["--object", "missing.obj"],
+        ["--budget", "-1"],
+        ["--resolution", "0"],
+        ["--resolution", "nan"],
+        ["--noise", "loud"],
+        ["--strategy", "nonsense"],
+        ["--strategy", "random", "--cost", "narrowing=1"],
+        ["--position", "0.5"],
+        ["--scale", "0"],
+        ["--seed", "x"],
+        ["--position", "0.0", "0.0"],  # inside the arm's base
+    ],
+)
+def test_bad_flags_exit_2_with_one_line_and_write_nothing(tmp_path, capsys, argv):
+    out = tmp_path / "out"
+    code = cli.main(["run", "--budget", "1", "--quiet", "--out", str(out), *argv])
+    assert code == 2
+    err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert len(err) == 1 and err[0].startswith("explorer: error:"), err
+    assert not out.exists()
+
+
+def test_parse_object_forms(tmp_path):
+    assert parse_object("box:0.1,0.2,0.3")["size"] == [0.1, 0.2, 0.3]
+    c = parse_object("cylinder:0.02,0.1", [0.4, 0.1], yaw=0.3, scale=2.0)
+    assert (c["radius"], c["height"], c["position"], c["yaw"], c["scale"]) == (
+        0.02,
+        0.1,
+        [0.4, 0.1],
+        0.3,
+        2.0,
+    )
+    assert parse_object("l_block")["kind"] == "l_block"
+    mesh = tmp_path / "thing.STL"
+    mesh.write_text("solid x\nendsolid x\n")
+    assert parse_object(str(mesh))["kind"] == "mesh"
+    with pytest.raises(InvalidInputError, match="unknown object"):
+        parse_object("l_block:1,2")
+
+
+def test_an_interrupted_run_leaves_no_file(tmp_path):
+    import threading
+
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "explorer.cli",
+            "run",
+            "--strategy",
+            "random",
+            "--budget",
+            "600",
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    seen: list[str] = []
+    started = threading.Event()
+
+    def watch() -> None:  # the progress bar shows once the episode is under way
+        assert proc.stderr is not None
+        while chunk := proc.stderr.read(64):
+            seen.append(chunk)
+            if "sim s" in "".join(seen):
+                started.set()
+
+    reader = threading.Thread(target=watch, daemon=True)
+    reader.start()
+    assert started.wait(timeout=240), "".join(seen)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(timeout=120)
+    except subprocess.TimeoutExpired:  # say where it hangs before failing
+        proc.send_signal(signal.SIGUSR1)
+        time.sleep(3.0)
+        proc.kill()
+        reader.join(timeout=10)
+        pytest.fail("no exit 120 s after SIGINT; stacks:\n" + "".join(seen)[-6000:])
+    reader.join(timeout=10)
+    err = "".join(seen)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err
+    assert not out.exists() or not any(out.iterdir())
+    leftovers = [p for p in tmp_path.rglob("*") if p.is_file()]
+    assert leftovers == []
+    assert os.path.isdir(tmp_path)
+
+
+def test_the_summary_says_when_the_finger_sank_deeper_than_the_margin() -> None:
+    from types import SimpleNamespace
+
+    from explorer.cli.run import summary
+
+    def notes(pen_mm: float) -> list[str]:
+        result = SimpleNamespace(margin=0.0002, tip_margin=0.0012, strategy={"name": "planned"},
+                                 metrics={"finger_penetration_max_mm": pen_mm})
+        return [x for x in summary(result, {}).splitlines() if x.startswith("note:")]
+
+    assert notes(1.14) == []
+    (note,) = notes(1.84)
+    assert "1.84 mm" in note and "1.40 mm margin" in note and "unsound" in note

@@ -1,0 +1,75 @@
+"""``explorer.evaluation.compare``: tasks, the summary table, and one tiny end-to-end comparison."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from explorer.evaluation.compare import compare, coverage_curve, markdown, summarize, tasks_of
+from explorer.exceptions import InvalidInputError
+
+
+def test_costs_only_for_planning_strategies() -> None:
+    tasks = tasks_of(["box"], ["planned", "random"], [0, 1], 5.0, ["path_length", "narrowing"])
+    assert len(tasks) == 2 * 2 + 2
+    assert {t.cost for t in tasks if t.strategy == "random"} == {""}
+    assert {t.cost for t in tasks if t.strategy == "planned"} == {"path_length", "narrowing"}
+    assert len({t.id for t in tasks}) == len(tasks)
+
+
+def _row(obj: str, label: str, seed: int, cov: float, **kw: object) -> dict[str, object]:
+    return {"object": obj, "label": label, "strategy": label, "seed": seed, "status": "ok",
+            "coverage": cov, "rigid_collisions": 0, "soundness_violations": 0,
+            "planning_time_p50_s": None, "contact_sets_localized": 1, **kw}
+
+
+def test_summary_medians_and_ratios() -> None:
+    rows = [_row("box", "random", s, c) for s, c in enumerate([0.01, 0.02, 0.03])]
+    rows += [_row("box", "scripted", s, c) for s, c in enumerate([0.04, 0.04, 0.05])]
+    rows += [_row("box", "planned", s, c, planning_time_p50_s=0.2 + s, rigid_collisions=s)
+             for s, c in enumerate([0.08, 0.06, 0.1])]
+    by = {e["label"]: e for e in summarize(rows)}
+    p = by["planned"]
+    assert p["coverage_median"] == pytest.approx(0.08)
+    assert p["coverage_min"] == pytest.approx(0.06)
+    assert p["vs_random"] == pytest.approx(4.0)
+    assert p["vs_scripted"] == pytest.approx(2.0)
+    assert p["rigid_collisions_max"] == 2
+    assert p["planning_time_p50_s_max"] == pytest.approx(2.2)
+    text = markdown(list(by.values()), 5.0, [0, 1, 2])
+    assert "| box | planned | 3 | 0.0800 | 0.0600 | 4.00 | 2.00 |" in text
+
+
+def test_bad_inputs(tmp_path: Path) -> None:
+    with pytest.raises(InvalidInputError):
+        compare([], ["random"], [0], 1.0, tmp_path)
+    with pytest.raises(InvalidInputError):
+        compare(["no_such_thing"], ["random"], [0], 1.0, tmp_path)
+    with pytest.raises(InvalidInputError):
+        compare(["box"], ["random"], [0], -1.0, tmp_path)
+
+
+def test_coverage_curve_of_no_contact_is_zero() -> None:
+    placement = {"kind": "sphere", "radius": 0.03, "position": [0.5, 0.0, 0.03], "yaw": 0.0}
+    target = ([0.43, -0.07, 0.0], [0.57, 0.07, 0.1])
+    curve = coverage_curve([(0.0, np.zeros((0, 3), np.int64))], placement, target, 0.002)
+    assert curve == [(0.0, 0.0)]
+
+
+def test_tiny_comparison_writes_table_and_plot(tmp_path: Path) -> None:
+    out = compare(["sphere"], ["scripted", "random"], [0], 1.5, tmp_path / "cmp")
+    files = out["files"]
+    assert all(Path(f).is_file() for f in files.values())
+    with open(files["csv"]) as f:
+        rows = list(csv.DictReader(f))
+    assert [r["strategy"] for r in rows] == ["scripted", "random"]
+    assert all(r["status"] == "ok" for r in rows)
+    for r in out["rows"]:
+        t = [p[0] for p in r["curve"]]
+        assert t == sorted(t) and t[-1] == pytest.approx(1.5, abs=0.01)
+        assert (tmp_path / "cmp" / "episodes" / r["id"] / "curve.csv").is_file()
+        assert (tmp_path / "cmp" / "episodes" / r["id"] / "episode.json").is_file()
+    assert "| sphere | random |" in Path(files["markdown"]).read_text()

@@ -1,0 +1,86 @@
+"""Metrics against known geometry, on maps built by hand."""
+
+import numpy as np
+import pytest
+
+from explorer.evaluation.metrics import (
+    Solid,
+    contact_errors_mm,
+    coverage,
+    map_metrics,
+    soundness_violations,
+    strict_soundness_violations,
+    surface_distance,
+    table_solid,
+)
+from explorer.map.voxel_map import State, VoxelMap
+from robots.poses import make_pose
+from robots.shapes import Box, Sphere
+
+RES = 0.001
+
+
+def _box_world():
+    vmap = VoxelMap.from_bounds([-0.05, -0.05, 0.0], [0.05, 0.05, 0.1], RES)
+    box = Solid(Box((0.04, 0.04, 0.04)), make_pose(None, [0.0, 0.0, 0.02]), "box")
+    return vmap, box
+
+
+def test_contact_error_is_distance_to_surface_minus_half_a_voxel():
+    vmap, box = _box_world()
+    # voxel centres 0.5 mm and 2.5 mm outside the +x face (x = 0.02): errors 0 and 2 mm
+    g = vmap.grid
+    ijk = g.index_of([[0.0205, 0.0, 0.02], [0.0225, 0.0, 0.02]])
+    vmap.set_states(ijk, State.CONTACT)
+    err = contact_errors_mm(vmap, [box])
+    assert sorted(err.round(9).tolist()) == [0.0, 2.0]
+    m = map_metrics(vmap, box)
+    assert m["contact_error_max_mm"] == pytest.approx(2.0)
+    assert m["contact_error_mean_mm"] == pytest.approx(1.0)
+
+
+def test_soundness_counts_empty_voxels_inside_the_object():
+    vmap, _ = _box_world()
+    # the +x face at 20.25 mm, inside a voxel
+    box = Solid(Box((0.0405, 0.04, 0.04)), make_pose(None, [0.0, 0.0, 0.02]), "box")
+    g = vmap.grid
+    inside = g.index_of([[0.0, 0.0, 0.02], [0.019, 0.0, 0.02]])
+    outside = g.index_of([[0.03, 0.0, 0.02]])
+    straddle = g.index_of([[0.0201, 0.0, 0.02]])  # centre 20.5 mm: outside, cube overlaps
+    vmap.set_states(np.concatenate([inside, outside]), State.EMPTY)
+    assert soundness_violations(vmap, [box]) == 2
+    assert strict_soundness_violations(vmap, [box]) == 2
+    vmap.set_states(straddle, State.EMPTY)
+    assert soundness_violations(vmap, [box]) == 2  # centre outside
+    assert strict_soundness_violations(vmap, [box]) == 3  # but its cube meets the box
+
+
+def test_table_counts_as_true_geometry():
+    vmap = VoxelMap.from_bounds([-0.01, -0.01, -0.005], [0.01, 0.01, 0.005], RES)
+    vmap.set_states(vmap.grid.index_of([[0.0, 0.0, -0.002]]), State.EMPTY)
+    assert soundness_violations(vmap, [table_solid(0.0)]) == 1
+    d = surface_distance([table_solid(0.0)], np.array([[0.0, 0.0, 0.003], [0.0, 0.0, -0.001]]))
+    np.testing.assert_allclose(d, [0.003, 0.001])
+
+
+def test_coverage_of_a_fully_contacted_surface_is_one():
+    vmap = VoxelMap.from_bounds([-0.03] * 3, [0.03] * 3, RES)
+    ball = Solid(Sphere(0.02), np.eye(4), "ball")
+    g = vmap.grid
+    ijk = np.argwhere(np.ones(g.shape, bool))
+    c = g.centers(ijk)
+    shell = np.abs(np.linalg.norm(c, axis=1) - 0.02) < RES
+    vmap.set_states(ijk[shell], State.CONTACT)
+    assert coverage(vmap, ball, table_z=None) == pytest.approx(1.0)
+    half = shell & (c[:, 0] > 0)
+    vmap.set_states(ijk[shell & ~half], State.EMPTY)
+    assert coverage(vmap, ball, table_z=None) == pytest.approx(0.5, abs=0.03)
+
+
+def test_metrics_without_contacts_are_null_not_invented():
+    vmap, box = _box_world()
+    m = map_metrics(vmap, box)
+    assert m["contact_error_max_mm"] is None and m["contact_error_mean_mm"] is None
+    assert m["coverage"] == 0.0
+    assert m["soundness_violations"] == 0
+    assert m["map_nodes"] == 1

@@ -1,0 +1,95 @@
+"""The numba sweep kernels against the numpy reference: identical voxel sets."""
+
+import numpy as np
+import pytest
+
+from explorer.map.kernels_ref import DenseReferenceMap, inside_voxels
+from explorer.map.link_voxels import LinkVoxelizer
+from explorer.map.voxel_map import State, VoxelMap
+from robots.poses import make_pose
+from tests.explorer.helpers import LINK_SHAPES, random_pose
+
+
+@pytest.mark.parametrize("name", sorted(LINK_SHAPES))
+@pytest.mark.parametrize("margin", [0.0, 0.0007])
+def test_kernel_matches_reference_on_random_poses(name, margin):
+    rng = np.random.default_rng(abs(hash((name, margin))) % 2**32)
+    link = LinkVoxelizer(LINK_SHAPES[name], 0.001, margin)
+    vmap = VoxelMap.from_bounds([0, 0, 0], [0.08, 0.07, 0.09], 0.001)
+    ref = DenseReferenceMap(vmap.grid)
+    for _ in range(25):
+        T = random_pose(rng, -0.01, 0.09)  # some poses stick out of the grid
+        assert vmap.sweep(link, T).emptied == ref.sweep(link, T)
+    np.testing.assert_array_equal(vmap.dense(), ref.states)
+    assert vmap.counts()[State.EMPTY] == int(np.count_nonzero(ref.states == State.EMPTY))
+
+
+def _axis_rotations():
+    """All 24 proper rotations that map axes onto axes."""
+    out = []
+    for perm in ([0, 1, 2], [1, 2, 0], [2, 0, 1], [1, 0, 2], [0, 2, 1], [2, 1, 0]):
+        for signs in np.ndindex(2, 2, 2):
+            R = np.eye(3)[:, perm] * (np.array(signs) * 2 - 1)
+            if np.linalg.det(R) > 0:
+                out.append(R)
+    return out
+
+
+def test_box_kernel_matches_reference_on_voxel_aligned_poses():
+    """Axis-aligned boxes whose faces fall on voxel centres: the exact-boundary path."""
+    rng = np.random.default_rng(3)
+    link = LinkVoxelizer(LINK_SHAPES["box"], 0.001, 0.0)
+    vmap = VoxelMap.from_bounds([0, 0, 0], [0.1, 0.1, 0.1], 0.001)
+    ref = DenseReferenceMap(vmap.grid)
+    for R in _axis_rotations():
+        p = np.round(rng.uniform(0.02, 0.08, 3), 3) + 0.0005 * rng.integers(0, 2, 3)
+        T = make_pose(R, p)
+        assert vmap.sweep(link, T).emptied == ref.sweep(link, T)
+    np.testing.assert_array_equal(vmap.dense(), ref.states)
+
+
+def test_sweep_reports_emptied_contact_voxels():
+    link = LinkVoxelizer(LINK_SHAPES["box"], 0.001, 0.0)
+    vmap = VoxelMap.from_bounds([0, 0, 0], [0.1, 0.1, 0.1], 0.001)
+    T = make_pose(np.eye(3), [0.05, 0.05, 0.05])
+    ijk = inside_voxels(vmap.grid, link, T)
+    vmap.set_states(ijk[:10], State.POSSIBLE_CONTACT)
+    vmap.set_states(ijk[10:15], State.CONTACT)
+    r = vmap.sweep(link, T)
+    assert r.emptied == len(ijk)
+    assert r.contact_emptied == 15
+    assert vmap.sweep(link, T).emptied == 0  # idempotent
+
+
+def test_sweep_grows_pools_and_stays_identical():
+    """Many scattered updates overflow the initial pools; retries must not change results."""
+    rng = np.random.default_rng(11)
+    link = LinkVoxelizer(LINK_SHAPES["thin_box"], 0.002, 0.0)
+    vmap = VoxelMap.from_bounds([0, 0, 0], [0.6, 0.6, 0.6], 0.002)
+    ref = DenseReferenceMap(vmap.grid)
+    for _ in range(60):
+        T = random_pose(rng, 0.0, 0.6)
+        assert vmap.sweep(link, T).emptied == ref.sweep(link, T)
+    np.testing.assert_array_equal(vmap.dense(), ref.states)
+    assert vmap.leaf_blocks > 64  # the initial leaf pool was outgrown
+
+
+def test_box_kernel_matches_reference_with_nearly_level_axes():
+    """Axes tilted 1e-6..1e-2 rad off level: the slab maths meets huge slopes there."""
+    from robots.poses import rotation_about
+
+    rng = np.random.default_rng(8)
+    for margin in (0.0, 0.0005):
+        link = LinkVoxelizer(LINK_SHAPES["box"], 0.001, margin)
+        vmap = VoxelMap.from_bounds([0, 0, 0], [0.1, 0.1, 0.1], 0.001)
+        ref = DenseReferenceMap(vmap.grid)
+        rots = _axis_rotations()
+        for _ in range(40):
+            base = rots[rng.integers(len(rots))]
+            tilt = 10.0 ** rng.uniform(-6, -2) * rng.choice([-1, 1])
+            axis = rng.normal(size=3)
+            R = rotation_about(axis / np.linalg.norm(axis), tilt) @ base
+            p = np.round(rng.uniform(0.02, 0.08, 3), 3) + 0.0005 * rng.integers(0, 2, 3)
+            T = make_pose(R, p)
+            assert vmap.sweep(link, T).emptied == ref.sweep(link, T)
+        np.testing.assert_array_equal(vmap.dense(), ref.states)

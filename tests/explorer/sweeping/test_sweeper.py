@@ -1,0 +1,298 @@
+"""The sweeper: the paper's Fig. 2/3 cases in a one-layer map, and soundness properties."""
+
+import numpy as np
+import pytest
+
+from explorer.evaluation.metrics import Solid, strict_soundness_violations
+from explorer.exceptions import InvalidInputError
+from explorer.map.voxel_map import Grid, State, VoxelMap
+from explorer.sweeping.contact_sets import SetStatus
+from explorer.sweeping.sweeper import Sweeper, SweeperOptions
+from robots.exceptions import InvalidPoseError
+from robots.poses import make_pose, random_rotation, rotation_about
+from robots.shapes import Box
+from tests.explorer.helpers import OBJECTS, separation
+
+# dyadic voxels make exact touching exact in floating point
+R_ = 2.0**-10
+FINGER = Box((60 * R_, 20 * R_, 20 * R_))
+
+
+def planar_map(half: int = 96) -> VoxelMap:
+    """One layer of voxels (centres at z = 0) around the origin."""
+    return VoxelMap(Grid((-half * R_, -half * R_, -0.5 * R_), R_, (2 * half, 2 * half, 1)))
+
+
+def pad_pose(point, theta: float, along: float = 0.0) -> np.ndarray:
+    """Finger pose whose pad (its -y face) passes through ``point`` at angle ``theta``.
+
+    The pad runs along (cos, sin) of theta; the finger body lies on the side of
+    (-sin, cos). ``along`` shifts the finger along its axis. 0 and -90 deg are exact.
+    """
+    if theta == 0.0:
+        R = np.eye(3)
+    elif theta == -np.pi / 2:
+        R = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    else:
+        R = rotation_about([0, 0, 1], theta)
+    p = np.asarray(point, float) + R[:, 0] * along + R[:, 1] * (10 * R_)
+    return make_pose(R, p)
+
+
+def block_solid() -> Solid:
+    """A block filling x < 0, y < 0 (its corner at the origin)."""
+    return Solid(Box((0.4, 0.4, 0.1)), make_pose(None, [-0.2, -0.2, 0.0]), "block")
+
+
+def test_fig3a_a_corner_narrows_to_a_single_voxel():
+    vmap = planar_map()
+    sw = Sweeper(vmap, {"distal": FINGER}, ["distal"],
+                 SweeperOptions(margin=0.0, reopen_distance=None))  # fmt: skip
+    first = sw.update({"distal": pad_pose([0, 0, 0], np.deg2rad(-30))}, True, 0.0)
+    assert first.opened == 0
+    angles = [*np.deg2rad(np.arange(-31, -90, -1)), -np.pi / 2,
+              *np.deg2rad(np.arange(-89, 0, 1)), 0.0]  # fmt: skip
+    t = 0.0
+    for along in (0.0, -20 * R_, 20 * R_):  # roll about the corner, pad centred and off-centre
+        for th in angles:
+            t += 0.01
+            sw.update({"distal": pad_pose([0, 0, 0], th, along)}, True, t)
+    (s,) = sw.sets
+    assert s.initial_size > 100
+    assert s.status is SetStatus.LOCALIZED
+    # exactly the voxel that holds the corner: [-1, 0] x [-1, 0] voxels from the origin
+    assert vmap.grid.unlinear(s.voxels).tolist() == [[95, 95, 0]]
+    assert vmap.states_at([[95, 95, 0]]).tolist() == [State.CONTACT]
+    assert strict_soundness_violations(vmap, [block_solid()]) == 0
+    # the normal of a localized contact points out of the object, into the finger side
+    assert s.normal is not None and s.normal[0] > 0 and s.normal[1] > 0
+
+
+def test_fig3c_a_flat_face_under_the_pad_stays_a_bounding_surface():
+    vmap = planar_map()
+    sw = Sweeper(vmap, {"distal": FINGER}, ["distal"],
+                 SweeperOptions(margin=0.0, reopen_distance=None))  # fmt: skip
+    start = np.array([-60 * R_, 0.0, 0.0])
+    for k in range(25, 0, -1):  # approach from above: no contact yet
+        sw.update({"distal": pad_pose(start + np.array([0, k * R_, 0]), 0.0)}, False, -0.01 * k)
+    slide = [*range(0, -26, -1), *range(-25, 26)]  # slide the pad along the top face
+    for i, x in enumerate(np.asarray(slide) * R_):
+        sw.update({"distal": pad_pose(start + np.array([x, 0, 0]), 0.0)}, True, 0.01 * i)
+    (s,) = sw.sets
+    assert s.status is SetStatus.OPEN
+    ijk = vmap.grid.unlinear(s.voxels)
+    # what is left is the top layer of the block under the first pad position:
+    # an outer bound 60 voxels long, which no pad motion can narrow
+    layer = ijk[ijk[:, 1] == 95]
+    # the block's top layer under the first pad position (voxels -90..-31 from the
+    # origin) stays, plus at most one voxel at each end through the pad's end corners
+    assert set(range(6, 66)) <= set(layer[:, 0].tolist()) <= set(range(5, 67))
+    # elsewhere only voxels that met the finger at a single corner point are left
+    assert len(ijk) - len(layer) <= 4
+    sw.close_bounding(s.id, t=1.0)
+    assert s.status is SetStatus.BOUNDING
+    assert s.normal is not None and s.normal[1] > 0.99  # the pad's face: the object's +y
+    assert np.all(vmap.states_at(ijk) == State.POSSIBLE_CONTACT)
+    assert sw.stats()["contact_sets_bounding"] == 1
+    with pytest.raises(InvalidInputError, match="not open"):
+        sw.close_bounding(s.id)
+
+
+def tip_pose(point, phi: float, side: int) -> np.ndarray:
+    """Finger whose end-face corner sits on ``point``, axis at ``phi`` above +x.
+
+    ``side`` = +1 puts the body on the (-sin, cos) side of the axis, -1 on the other.
+    """
+    c, s = (0.0, 1.0) if phi == np.pi / 2 else (np.cos(phi), np.sin(phi))  # 90 deg exact
+    u = np.array([c, s, 0.0])
+    w = np.array([-s, c, 0.0]) * side
+    R = np.stack([u, w, np.cross(u, w)], axis=1)
+    return make_pose(R, np.asarray(point) + u * (30 * R_) + w * (10 * R_))
+
+
+def test_fig3d_fingertip_tracing_localizes_a_flat_face():
+    vmap = planar_map()
+    opts = SweeperOptions(margin=0.0, reopen_distance=None)
+    sw = Sweeper(vmap, {"distal": FINGER}, ["distal"], opts)
+    point = [-40 * R_, 0.0, 0.0]  # on the block's top face, far from its corner
+    onset = tip_pose(point, np.deg2rad(60), +1)
+    approach = (onset[:3, 0] + onset[:3, 1]) / np.sqrt(2.0)  # down the axis and onto the face
+    for k in range(25, 0, -1):  # approach: no contact yet
+        T = onset.copy()
+        T[:3, 3] += approach * k * R_
+        sw.update({"distal": T}, False, -0.01 * k)
+    sw.update({"distal": onset}, True, 0.0)
+    # pivot about the tip: one side of the finger down to 10 deg, then the other side
+    angles = [np.deg2rad(a) for a in range(61, 9, -1)] + [np.pi / 2]
+    poses = [tip_pose(point, a, +1) for a in angles[::-1]]
+    poses += [tip_pose(point, a, -1) for a in [np.pi / 2, *np.deg2rad(range(91, 171))]]
+    for i, T in enumerate(poses):
+        sw.update({"distal": T}, True, 0.01 * (i + 1))
+    (s,) = sw.sets
+    assert s.status is SetStatus.LOCALIZED
+    ijk = vmap.grid.unlinear(s.voxels)
+    assert 1 <= len(ijk) <= 2
+    assert s.span is not None and s.span <= R_ + 1e-12
+    assert s.normal is not None and s.normal[1] > 0.9  # the top face's outward normal, +y
+    # only the block's top-layer voxels at the touched point remain
+    assert set(ijk[:, 1].tolist()) == {95}
+    assert set(ijk[:, 0].tolist()) <= {55, 56}
+    assert strict_soundness_violations(vmap, [block_solid()]) == 0
+
+
+def test_a_set_that_empties_entirely_is_a_false_contact():
+    vmap = planar_map()
+    sw = Sweeper(vmap, {"distal": FINGER}, ["distal"], SweeperOptions(margin=0.0))
+    T = pad_pose([0.02, 0.03, 0.0], 0.3)
+    sw.update({"distal": T}, True, 0.0)  # a "contact" in free space
+    for k in range(1, 40):  # the finger then passes through everywhere around it
+        for th in np.linspace(0, 2 * np.pi, 13):
+            c = np.array([0.02, 0.03 + 10 * R_, 0.0]) + 12 * R_ * np.array(
+                [np.cos(th), np.sin(th), 0.0]) * (k / 39)  # fmt: skip
+            sw.update({"distal": make_pose(rotation_about([0, 0, 1], 0.3 + th), c)}, False, k)
+    assert sw.sets[0].status is SetStatus.FALSE
+    assert sw.stats()["false_contacts"] == 1
+
+
+def _two_link_finger():
+    proximal = Box((0.02, 0.02, 0.04))
+    distal = Box((0.02, 0.02, 0.06))
+    offset = make_pose(None, [0.0, 0.0, 0.055])  # distal centre in the proximal frame
+    return proximal, distal, offset
+
+
+@pytest.mark.parametrize("name", sorted(OBJECTS))
+def test_random_non_penetrating_paths_never_empty_the_object(name):
+    """Seeded random finger walks that never penetrate the object never empty it.
+
+    Non-penetration is checked exactly with fcl. No voxel holding any part of the
+    object becomes Empty, and every set opened within the margin of the object
+    keeps the voxel of the touched point.
+    """
+    rng = np.random.default_rng(sum(map(ord, name)))
+    obj_shape = OBJECTS[name]
+    obj = Solid(obj_shape, make_pose(random_rotation(rng), [0.0, 0.0, 0.0]), name)
+    vmap = VoxelMap.from_bounds([-0.12] * 3, [0.12] * 3, 0.001)
+    proximal, distal, offset = _two_link_finger()
+    margin = 0.0005
+    sw = Sweeper(vmap, {"proximal": proximal, "distal": distal}, ["distal"],
+                 SweeperOptions(margin=margin, reopen_distance=0.002))  # fmt: skip
+    witnesses: dict[int, np.ndarray] = {}
+
+    def clear(T):
+        Td = T @ offset
+        return (separation(proximal, T, obj_shape, obj.pose),
+                separation(distal, Td, obj_shape, obj.pose), Td)  # fmt: skip
+
+    t = 0.0
+    for _walk in range(4):
+        while True:  # a start pose clear of the object, near it
+            d = rng.normal(size=3)
+            Td = make_pose(random_rotation(rng), d / np.linalg.norm(d) * rng.uniform(0.05, 0.07))
+            T = Td @ np.linalg.inv(offset)
+            if min(clear(T)[:2]) > 0.002:
+                break
+        for _ in range(150):
+            step = make_pose(rotation_about(rng.normal(size=3), rng.normal(0, 0.06)),
+                             rng.normal(0, 0.0025, 3))  # fmt: skip
+            # drift towards the object so that contacts happen
+            pull = make_pose(None, -(T @ offset)[:3, 3] * 0.05)
+            cand = pull @ T @ step
+            sp, sd, Td = clear(cand)
+            if sp <= 0.0 or sd <= 0.0:
+                # blocked: bisect the translation towards the object to end up touching
+                lo_f, hi_f, found = 0.0, 1.0, None
+                for _ in range(14):
+                    f = 0.5 * (lo_f + hi_f)
+                    trial = T.copy()
+                    trial[:3, 3] += f * (cand[:3, 3] - T[:3, 3])
+                    sp, sd, _ = clear(trial)
+                    if sp <= 0.0 or sd <= 0.0:
+                        hi_f = f
+                    else:
+                        lo_f, found = f, trial
+                        if sd <= margin / 2:
+                            break
+                if found is None:
+                    continue
+                cand = found
+                sp, sd, Td = clear(cand)
+            T = cand
+            t += 0.01
+            in_contact = sd <= margin / 2
+            r = sw.update({"proximal": T, "distal": Td}, in_contact, t)
+            if r.opened is not None and in_contact:
+                import fcl
+
+                from tests.explorer.helpers import fcl_geometry
+
+                res = fcl.DistanceResult()
+                fcl.distance(
+                    fcl.CollisionObject(fcl_geometry(distal), fcl.Transform(Td[:3, :3], Td[:3, 3])),
+                    fcl.CollisionObject(fcl_geometry(obj_shape),
+                                        fcl.Transform(obj.pose[:3, :3], obj.pose[:3, 3])),
+                    fcl.DistanceRequest(enable_nearest_points=True), res,
+                )  # fmt: skip
+                witnesses[r.opened] = np.asarray(res.nearest_points[1])
+    assert strict_soundness_violations(vmap, [obj]) == 0
+    assert witnesses, "the walks never touched the object: the test would prove nothing"
+    g = vmap.grid
+    for sid, point in witnesses.items():
+        s = sw.sets[sid]
+        assert s.status is not SetStatus.FALSE
+        key = g.linear(g.index_of(point))
+        # the touched point lies on a voxel face at worst: one of the voxels around it
+        jitter = np.array(np.meshgrid(*[[-1e-7, 1e-7]] * 3)).reshape(3, -1).T
+        near = g.linear(g.index_of(point + jitter))
+        assert np.isin(np.union1d(key, near), s.voxels).any()
+
+
+def test_bad_input_is_refused_and_changes_nothing():
+    vmap = planar_map(16)
+    sw = Sweeper(vmap, {"distal": FINGER}, ["distal"])
+    before = vmap.dense().copy()
+    bad = [
+        np.full((4, 4), np.nan),
+        make_pose(np.diag([1.0, 1.0, 1.1]), [0, 0, 0]),
+        make_pose(np.diag([1.0, 1.0, -1.0]), [0, 0, 0]),
+        np.eye(3),
+    ]
+    for T in bad:
+        with pytest.raises(InvalidPoseError):
+            sw.update({"distal": T}, True, 0.0)
+    with pytest.raises(InvalidInputError, match="no pose"):
+        sw.update({}, True, 0.0)
+    np.testing.assert_array_equal(vmap.dense(), before)
+    assert sw.sets == ()
+    with pytest.raises(InvalidInputError, match="sensing"):
+        Sweeper(vmap, {"distal": FINGER}, ["tip"])
+    with pytest.raises(InvalidInputError, match="margin"):
+        SweeperOptions(margin=float("nan"))
+
+
+def test_tip_margin_spares_the_tip_out_of_contact_and_not_in_contact():
+    """Out of contact the tip's last ``tip_margin`` empties nothing; in contact it does."""
+    res = 0.001
+    finger = Box((0.02, 0.02, 0.06))  # tip at local z = +30 mm
+    down = make_pose(rotation_about([1, 0, 0], np.pi), [0.0, 0.0, 0.0])  # tip at z = -30 mm
+
+    def lowest_empty(tip: float, in_contact: bool) -> float:
+        vmap = VoxelMap(Grid((-0.02, -0.02, -0.04), res, (40, 40, 80)))
+        sw = Sweeper(vmap, {"distal": finger}, ["distal"],
+                     SweeperOptions(margin=0.0002, tip_margin=tip, reopen_distance=None))
+        sw.update({"distal": down}, in_contact=in_contact)
+        ijk = np.argwhere(vmap.dense(np.zeros(3, np.int64), np.array(vmap.grid.shape))
+                          == State.EMPTY)
+        return float(vmap.grid.centers(ijk)[:, 2].min())
+
+    # the tip face at z = -30 mm, shrunk by the 0.2 mm margin to -29.8 mm: the lowest
+    # voxel wholly above it is [-29, -28] mm; a 1.2 mm tip margin (face at -28.6 mm)
+    # spares that one too, but only out of contact
+    assert lowest_empty(0.0, False) == pytest.approx(-0.0285)
+    assert lowest_empty(0.0012, False) == pytest.approx(-0.0275)
+    assert lowest_empty(0.0012, True) == pytest.approx(-0.0285)
+    with pytest.raises(InvalidInputError, match="tip_margin"):
+        Sweeper(VoxelMap(Grid((0, 0, 0), res, (4, 4, 4))), {"distal": finger}, ["distal"],
+                SweeperOptions(tip_margin=0.06))
+    with pytest.raises(InvalidInputError, match="tip_margin"):
+        SweeperOptions(tip_margin=-0.001)
