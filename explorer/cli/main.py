@@ -361,6 +361,3 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"explorer: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1
 
-
-if __name__ == "__main__":
-    raise SystemExit(main())
