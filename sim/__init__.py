@@ -2,7 +2,7 @@
 
 from sim.control import JointPath, PathFollower
 from sim.exceptions import CommandError, ObjectPlacementError, ObjectSpecError, SimError
-from sim.noise import NoiseModel, worst_case_link_error
+from sim.noise import NOISE_PRESETS, NoiseModel, worst_case_link_error
 from sim.objects import KINDS, PlacedObject, build_shape
 from sim.world import (
     CONTACT_PENETRATION_TOLERANCE,
@@ -16,6 +16,7 @@ from sim.world import (
 __all__ = [
     "CONTACT_PENETRATION_TOLERANCE",
     "KINDS",
+    "NOISE_PRESETS",
     "READY_Q",
     "CommandError",
     "JointPath",

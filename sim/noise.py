@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -67,11 +68,18 @@ class NoiseModel:
     @classmethod
     def from_name(cls, name: str) -> NoiseModel:
         """Preset by name: ``"none"``, ``"paper"`` or ``"paper15"`` (paper, sampled at 15 Hz)."""
-        presets = {"none": cls.none, "paper": cls.paper,
-                   "paper15": lambda: replace(cls.paper(), sample_rate=15.0)}
-        if name not in presets:
-            raise OptionsError(f"unknown noise preset {name!r}; known: {', '.join(presets)}")
-        return presets[name]()
+        if name not in _PRESETS:
+            raise OptionsError(f"unknown noise preset {name!r}; known: {', '.join(_PRESETS)}")
+        return _PRESETS[name]()
+
+
+_PRESETS: dict[str, Callable[[], NoiseModel]] = {
+    "none": NoiseModel.none,
+    "paper": NoiseModel.paper,
+    "paper15": lambda: replace(NoiseModel.paper(), sample_rate=15.0),
+}
+#: Names :meth:`NoiseModel.from_name` knows.
+NOISE_PRESETS: tuple[str, ...] = tuple(_PRESETS)
 
 
 def worst_case_link_error(noise: NoiseModel, kinematics: FingerArmKinematics,

@@ -59,7 +59,7 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _config(args: argparse.Namespace) -> Any:
-    from explorer.cli.run import episode_config, parse_friction, parse_object
+    from explorer.runtime.config import episode_config, parse_friction, parse_object
     from explorer.strategies import make_strategy
 
     obj = parse_object(args.object, args.position, args.yaw, args.scale)
@@ -163,8 +163,8 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from explorer.cli.run import NOISE_PRESETS
     from explorer.evaluation.reproduce import reproduce_jentoft2011
+    from sim.noise import NOISE_PRESETS
 
     bad = [n for n in args.noise if n not in NOISE_PRESETS]
     if bad:
@@ -191,7 +191,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for tests and docs)."""
-    from explorer.cli.run import NOISE_PRESETS
+    from sim.noise import NOISE_PRESETS
 
     p = _Parser(prog="explorer", description="Space-Sweeping exploration by touch.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)

@@ -34,6 +34,7 @@ from itertools import product
 from pathlib import Path
 from typing import Any
 
+from explorer.evaluation.episodes import HEADLINE_METRICS
 from explorer.exceptions import InvalidInputError
 from explorer.io.map_io import atomic_write
 
@@ -46,19 +47,7 @@ COLUMNS = (
     "noise",
     "status",
     "error",
-    "soundness_violations",
-    "rigid_collisions",
-    "finger_penetration_max_mm",
-    "contacts_detected",
-    "contact_sets_localized",
-    "false_contacts",
-    "contact_error_max_mm",
-    "contact_error_mean_mm",
-    "coverage",
-    "free_coverage",
-    "map_nodes",
-    "map_bytes",
-    "sim_time_s",
+    *HEADLINE_METRICS,
     "wall_time_s",
     "real_time_factor",
     "planning_time_p50_s",
@@ -117,7 +106,8 @@ def load_grid(path: str | Path) -> list[Task]:
     resolution = float(doc.get("resolution", 0.001))
     if not budget > 0 or not resolution > 0:
         raise InvalidInputError(f"grid file {p}: budget and resolution must be positive")
-    from explorer.cli.run import NOISE_PRESETS, parse_object
+    from explorer.runtime.config import parse_object
+    from sim.noise import NOISE_PRESETS
 
     objects = strings("objects", ["box"])
     for o in objects:
@@ -150,8 +140,8 @@ def run_task(task: dict[str, Any], out_dir: str) -> dict[str, Any]:
         "noise": t.noise,
     }
     try:
-        from explorer.cli.run import episode_config, parse_object, write_outputs
-        from explorer.runtime.episode import run_episode
+        from explorer.evaluation.episodes import run_episode, write_outputs
+        from explorer.runtime.config import episode_config, parse_object
 
         cfg = episode_config(
             parse_object(t.object), t.strategy, t.cost, t.budget, t.resolution, t.seed, t.noise

@@ -192,7 +192,8 @@ def bench_episode(
     seed: int = 0, budget: float = 30.0, progress: Callable[[str], None] | None = None
 ) -> dict[str, Any]:
     """Real-time factor of a default ``scripted`` episode (the whole closed loop)."""
-    from explorer.runtime.episode import EpisodeConfig, run_episode
+    from explorer.evaluation.episodes import run_episode
+    from explorer.runtime.config import EpisodeConfig
 
     say = progress or (lambda _msg: None)
     cfg = EpisodeConfig(strategy="scripted", budget=budget, seed=seed)

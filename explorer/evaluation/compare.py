@@ -23,7 +23,6 @@ import io
 import json
 import multiprocessing as mp
 import traceback
-import uuid
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from itertools import product
@@ -72,15 +71,6 @@ def _strategy_takes_cost(name: str) -> bool:
     return name in COSTED or name.endswith(":PlannedStrategy")
 
 
-def _resolve(name: str) -> str:
-    """Built-in name or ``module:Class`` of a strategy (``planned`` works before registration)."""
-    from explorer.strategies import available
-
-    if name == "planned" and "planned" not in available():
-        return "explorer.strategies.planned:PlannedStrategy"
-    return name
-
-
 def coverage_curve(samples: Sequence[tuple[float, np.ndarray]], placement: dict[str, Any],
                    target: tuple[list[float], list[float]], resolution: float
                    ) -> list[tuple[float, float]]:
@@ -118,27 +108,22 @@ def run_compare_task(task: dict[str, Any], out_dir: str) -> dict[str, Any]:
     row: dict[str, Any] = {"id": t.id, "object": t.object, "strategy": t.strategy,
                            "cost": t.cost, "seed": t.seed, "noise": t.noise, "label": t.label}
     try:
-        from explorer.cli.run import parse_object
-        from explorer.runtime.episode import EpisodeConfig, run_episode
-        from explorer.strategies.recorded import take_recording
+        from explorer.evaluation.episodes import run_episode
+        from explorer.runtime.config import EpisodeConfig, parse_object
+        from explorer.strategies import make_strategy
+        from explorer.strategies.recorded import RecordedStrategy
 
-        token = uuid.uuid4().hex
         inner_options = {"cost": t.cost} if t.cost else {}
-        cfg = EpisodeConfig(
-            object=parse_object(t.object),
-            strategy="explorer.strategies.recorded:RecordedStrategy",
-            strategy_options={"inner": _resolve(t.strategy), "token": token,
-                              "interval": SAMPLE_INTERVAL, "inner_options": inner_options},
-            budget=t.budget, resolution=t.resolution, seed=t.seed, noise=t.noise)
-        result = run_episode(cfg)
-        samples = take_recording(token)
+        cfg = EpisodeConfig(object=parse_object(t.object), strategy=t.strategy,
+                            strategy_options=inner_options, budget=t.budget,
+                            resolution=t.resolution, seed=t.seed, noise=t.noise)
+        recorder = RecordedStrategy(make_strategy(t.strategy, **inner_options), SAMPLE_INTERVAL)
+        result = run_episode(cfg, strategy=recorder)
+        samples = recorder.samples
         curve = coverage_curve(samples, result.object_placement, result.target, t.resolution)
         curve.append((float(result.metrics["sim_time_s"]), float(result.metrics["coverage"] or 0)))
         folder.mkdir(parents=True, exist_ok=True)
-        doc = result.episode_json()
-        doc["config"]["strategy"] = t.strategy  # the wrapper only measures
-        doc["config"]["strategy_options"] = inner_options
-        text = json.dumps(doc, indent=2, sort_keys=True) + "\n"
+        text = json.dumps(result.episode_json(), indent=2, sort_keys=True) + "\n"
         atomic_write(folder / "episode.json", lambda f: f.write(text.encode()))
         lines = "t_s,coverage\n" + "".join(f"{a:.3f},{b:.6f}\n" for a, b in curve)
         atomic_write(folder / "curve.csv", lambda f: f.write(lines.encode()))
@@ -172,8 +157,8 @@ def compare(objects: list[str], strategies: list[str], seeds: list[int], budget:
     Returns:
         ``{"rows": [...], "summary": [...], "files": {"csv", "markdown", "plot"}}``.
     """
-    from explorer.cli.run import parse_object
     from explorer.exceptions import InvalidInputError
+    from explorer.runtime.config import parse_object
 
     if not (objects and strategies and seeds):
         raise InvalidInputError("compare needs at least one object, strategy and seed")

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from explorer.evaluation.episodes import EpisodeResult, run_episode
 from explorer.evaluation.intersection import (
     baseline_figures,
     estimate_errors,
@@ -36,7 +37,7 @@ from explorer.evaluation.intersection import (
 from explorer.evaluation.metrics import Solid
 from explorer.io.map_io import atomic_write, save_map
 from explorer.map.voxel_map import State
-from explorer.runtime.episode import EpisodeConfig, EpisodeResult, run_episode
+from explorer.runtime.config import EpisodeConfig
 from explorer.sweeping.contact_sets import SetStatus
 from robots.shapes import Box, Cylinder
 

@@ -35,7 +35,8 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from explorer.map.voxel_map import State
-from explorer.runtime.episode import EpisodeConfig, EpisodeRuntime
+from explorer.runtime.config import EpisodeConfig
+from explorer.runtime.episode import EpisodeRuntime
 from explorer.sweeping.detector import deflection_magnitude
 from sim.control import JointPath
 

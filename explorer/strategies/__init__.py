@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from explorer.exceptions import InvalidInputError
-from explorer.strategies.base import DONE, Strategy, StrategyContext, Tick
+from explorer.runtime.strategy import DONE, Strategy, StrategyContext, Tick
 
 ENTRY_POINT_GROUP = "space_sweeping.strategies"
 

@@ -36,7 +36,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from explorer.exceptions import InvalidInputError
-from explorer.strategies.base import DONE, Tick, _Done
+from explorer.runtime.strategy import DONE, Done, Tick
 from explorer.strategies.scripted import _Z, ScriptedStrategy, _Site, _Variant
 from explorer.sweeping.sweeper import Sweeper
 from sim.control import JointPath
@@ -173,7 +173,7 @@ class GraspPrepStrategy(ScriptedStrategy):
             sites.append(_Site(p, d / np.linalg.norm(d), False, end))
         return sites
 
-    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | _Done | None:
+    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | Done | None:
         """The scripted loop; :data:`DONE` once every probe and line has run."""
         cmd = super().next_command(tick, sweeper)
         if cmd is None and self._plan_done():

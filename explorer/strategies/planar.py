@@ -40,7 +40,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from explorer.exceptions import InvalidInputError
-from explorer.strategies.base import DONE, Strategy, StrategyContext, Tick, _Done
+from explorer.runtime.strategy import DONE, Done, Strategy, StrategyContext, Tick
 from explorer.sweeping.sweeper import Sweeper
 from robots.finger import FingerSpec
 from robots.poses import make_pose
@@ -582,7 +582,7 @@ class PlanarStrokeStrategy(Strategy):
             out.append(T)
         return out
 
-    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | _Done | None:  # noqa: D102
+    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | Done | None:  # noqa: D102
         if self._next > 0 and not tick.path_done:
             return None
         ctx = self._ctx

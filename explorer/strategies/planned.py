@@ -49,7 +49,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from explorer.runtime.planning_view import SweeperMapView
-from explorer.strategies.base import StrategyContext, Tick, _Done
+from explorer.runtime.strategy import Done, StrategyContext, Tick
 from explorer.strategies.scripted import ScriptedStrategy, _Segment, _Site, _Variant
 from explorer.sweeping.contact_sets import SetStatus
 from explorer.sweeping.sweeper import Sweeper
@@ -161,7 +161,7 @@ class PlannedStrategy(ScriptedStrategy):
                       "bounding": 0}  # fmt: skip
 
     # ------------------------------------------------------------------ the loop
-    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | _Done | None:  # noqa: D102
+    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | Done | None:  # noqa: D102
         if self._view is None:
             self._sweeper = sweeper
             self._view = SweeperMapView(sweeper)

@@ -6,7 +6,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from explorer.strategies.base import Strategy, StrategyContext, Tick
+from explorer.runtime.strategy import Strategy, StrategyContext, Tick
 from explorer.sweeping.sweeper import Sweeper
 from robots.finger import FingerSpec
 from robots.poses import make_pose, random_rotation

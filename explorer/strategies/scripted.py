@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from explorer.exceptions import InvalidInputError
-from explorer.strategies.base import Strategy, StrategyContext, Tick, _Done
+from explorer.runtime.strategy import Done, Strategy, StrategyContext, Tick
 from explorer.strategies.motions import Clearance, distal_pose, line_waypoints
 from explorer.sweeping.sweeper import Sweeper
 from robots.finger import FingerSpec, deflection_angle
@@ -560,7 +560,7 @@ class ScriptedStrategy(Strategy):
         return JointPath(seg.waypoints, max_velocity=seg.velocity,
                          max_acceleration=self.max_acceleration)
 
-    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | _Done | None:  # noqa: D102
+    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | Done | None:  # noqa: D102
         self._defl_now = deflection_angle(tick.obs.finger_angles)
         seg = self._current
         if seg is not None and seg.kind == "sweep" and not tick.in_contact and (

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from explorer import cli
-from explorer.cli.run import parse_object
 from explorer.exceptions import InvalidInputError
 from explorer.io.map_io import read_map_arrays
+from explorer.runtime.config import parse_object
 
 FAST = ["--strategy", "random", "--budget", "2", "--quiet"]
 

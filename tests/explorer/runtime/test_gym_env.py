@@ -7,7 +7,7 @@ gym = pytest.importorskip("gymnasium")
 
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
-from explorer.runtime.episode import EpisodeConfig  # noqa: E402
+from explorer.runtime.config import EpisodeConfig  # noqa: E402
 from explorer.runtime.gym_env import OBS_SIZE, SpaceSweepingEnv, register  # noqa: E402
 
 

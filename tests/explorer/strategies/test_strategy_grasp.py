@@ -16,12 +16,13 @@ import numpy as np
 import pytest
 
 from explorer import cli
-from explorer.cli.run import write_outputs
+from explorer.evaluation.episodes import run_episode, write_outputs
 from explorer.exceptions import InvalidInputError
 from explorer.grasping.grasp_trial import try_grasps
 from explorer.grasping.grasps import GraspOptions, plan_grasps
 from explorer.io.map_io import load_map
-from explorer.runtime.episode import EpisodeConfig, EpisodeRuntime, run_episode
+from explorer.runtime.config import EpisodeConfig
+from explorer.runtime.episode import EpisodeRuntime
 from explorer.strategies import make_strategy
 from explorer.strategies.grasp_prep import GraspPrepStrategy, cover
 from explorer.strategies.motions import distal_pose

@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from explorer.runtime.episode import EpisodeConfig, EpisodeResult, run_episode
+from explorer.evaluation.episodes import EpisodeResult, run_episode
+from explorer.runtime.config import EpisodeConfig
 from explorer.strategies import make_strategy
 from explorer.strategies.planned import DEFAULT_COST, PlannedStrategy
 from planners.exceptions import UnknownPlannerError

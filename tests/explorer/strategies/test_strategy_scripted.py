@@ -12,7 +12,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from explorer.runtime.episode import EpisodeConfig, EpisodeResult, run_episode
+from explorer.evaluation.episodes import EpisodeResult, run_episode
+from explorer.runtime.config import EpisodeConfig
 from explorer.strategies import make_strategy
 from explorer.strategies.motions import obb_overlaps_aabb, obb_overlaps_aabb_reference
 from explorer.strategies.scripted import ScriptedStrategy

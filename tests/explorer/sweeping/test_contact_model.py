@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from explorer.exceptions import InvalidInputError
-from explorer.runtime.episode import EpisodeConfig, EpisodeRuntime
+from explorer.runtime.config import EpisodeConfig
+from explorer.runtime.episode import EpisodeRuntime
 from explorer.strategies import DONE, make_strategy
 from explorer.sweeping.contact_model import FrictionCone, TorqueReading, finger_torque
 from robots.finger import FingerSpec
@@ -184,7 +185,7 @@ def test_finger_torque_axes_and_weight() -> None:
 @pytest.mark.parametrize("name", ["l_block", "sphere"])
 def test_in_simulation_every_set_holds_a_true_contact(name: str) -> None:
     """Ground truth (pybullet's contact points) lies in every set the model narrowed."""
-    from explorer.cli.run import parse_object
+    from explorer.runtime.config import parse_object
 
     cfg = EpisodeConfig(object=parse_object(name), strategy="scripted", budget=30.0)
     strategy = make_strategy(cfg.strategy)

@@ -13,6 +13,7 @@ to keep following it, or :data:`DONE` to end the episode early.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, ClassVar, Final
 
@@ -27,13 +28,15 @@ if TYPE_CHECKING:
     from sim.world import Observation
 
 
-class _Done:
+class Done:
+    """The type of :data:`DONE`, the command that ends an episode (one instance)."""
+
     def __repr__(self) -> str:
         return "DONE"
 
 
 #: Returned by :meth:`Strategy.next_command` to end the episode.
-DONE: Final = _Done()
+DONE: Final = Done()
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,13 +88,16 @@ class Strategy(ABC):
     """Base class of strategies; one concrete class per file, registered by ``name``."""
 
     name: ClassVar[str]
+    #: wall time [s] of each planning decision, for strategies that plan (reported
+    #: as ``planning_time_p50_s``); a planning strategy sets its own list
+    planning_times: Sequence[float] = ()
 
     @abstractmethod
     def reset(self, ctx: StrategyContext, obs: Observation) -> None:
         """Start an episode from the first observation."""
 
     @abstractmethod
-    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | _Done | None:
+    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | Done | None:
         """The command for this tick: a new path, ``None`` (carry on) or :data:`DONE`."""
 
     def describe(self) -> dict[str, object]:

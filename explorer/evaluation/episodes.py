@@ -1,0 +1,178 @@
+"""Episodes end to end: a strategy in the closed loop, then the ground-truth metrics and files.
+
+:func:`run_episode` resolves the strategy (by name, ``module:Class`` or entry point,
+or an instance), drives it in an :class:`explorer.runtime.episode.EpisodeRuntime`
+for the budget, and only then reads the ground truth (the placed object and
+pybullet's contact monitors) for the metrics: the agent never sees them.
+:func:`write_outputs` writes the files DESIGN.md names (``map.npz``, ``map.png``,
+``episode.json``).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from explorer.evaluation.metrics import Solid, map_metrics
+from explorer.io.figures import plot_map
+from explorer.io.map_io import atomic_write, save_map
+from explorer.map.voxel_map import VoxelMap
+from explorer.runtime.config import EpisodeConfig
+from explorer.runtime.episode import EpisodeRuntime, drive
+from explorer.runtime.strategy import Strategy
+from explorer.strategies import make_strategy
+from explorer.sweeping.sweeper import Sweeper
+
+#: The metrics every table shows first, in this order (``explorer run``'s summary,
+#: ``explorer batch``'s and ``explorer compare``'s columns).
+HEADLINE_METRICS = (
+    "soundness_violations",
+    "rigid_collisions",
+    "finger_penetration_max_mm",
+    "contacts_detected",
+    "contact_sets_localized",
+    "false_contacts",
+    "contact_error_max_mm",
+    "contact_error_mean_mm",
+    "coverage",
+    "free_coverage",
+    "map_nodes",
+    "map_bytes",
+    "sim_time_s",
+)
+
+
+@dataclass
+class EpisodeResult:
+    """What an episode produced."""
+
+    config: EpisodeConfig
+    map: VoxelMap
+    sweeper: Sweeper
+    metrics: dict[str, Any]
+    object_placement: dict[str, Any]
+    margin: float
+    strategy: dict[str, Any]
+    target: tuple[list[float], list[float]]
+    trace: dict[str, NDArray[np.float64]] | None = None
+    tip_margin: float = 0.0
+
+    def episode_json(self) -> dict[str, Any]:
+        """The contents of ``episode.json``."""
+        cfg = self.config.to_json()
+        cfg["object"] = self.object_placement
+        return {
+            "schema": "episode/1",
+            "config": cfg,
+            "object": self.object_placement,
+            "strategy": self.strategy,
+            "target_volume": {"lo": self.target[0], "hi": self.target[1]},
+            "sweeper_margin_m": self.margin,
+            "sweeper_tip_margin_m": self.tip_margin,
+            "metrics": self.metrics,
+        }
+
+
+def run_episode(
+    cfg: EpisodeConfig,
+    progress: Callable[[float], None] | None = None,
+    record: bool = False,
+    strategy: Strategy | None = None,
+) -> EpisodeResult:
+    """Run one closed-loop episode; ``progress`` gets the simulated time [s] now and then.
+
+    Args:
+        cfg: the episode.
+        progress: called with the simulated time [s] now and then.
+        record: keep the per-tick trace (``EpisodeResult.trace``).
+        strategy: drive this instance (a wrapper, say) instead of making
+            ``cfg.strategy`` from its name and ``cfg.strategy_options``.
+    """
+    wall0 = time.perf_counter()
+    if strategy is None:
+        strategy = make_strategy(cfg.strategy, **dict(cfg.strategy_options))
+    with EpisodeRuntime(cfg) as rt:
+        loop = drive(rt, strategy, cfg.budget, progress, record)
+        placed = rt.world.objects[0]
+        metrics = ground_truth_metrics(rt)
+        vmap, sweeper, margin, tip_margin = rt.map, rt.sweeper, rt.margin, rt.tip_margin
+        lo, hi = rt.target_lo, rt.target_hi
+    planning = strategy.planning_times
+    metrics.update(
+        {
+            "sim_time_s": loop.sim_time,
+            "wall_time_s": time.perf_counter() - wall0,
+            "loop_wall_time_s": loop.loop_wall,
+            # simulated seconds per wall second of the closed loop (set-up and metrics excluded)
+            "real_time_factor": loop.sim_time / loop.loop_wall if loop.loop_wall > 0 else None,
+            "planning_time_p50_s": float(np.median(planning)) if len(planning) else None,
+        }
+    )
+    return EpisodeResult(
+        config=cfg,
+        map=vmap,
+        sweeper=sweeper,
+        metrics=metrics,
+        object_placement=dict(placed.placement),
+        margin=margin,
+        strategy=strategy.describe(),
+        target=(lo.tolist(), hi.tolist()),
+        trace=loop.trace,
+        tip_margin=tip_margin,
+    )
+
+
+def ground_truth_metrics(rt: EpisodeRuntime) -> dict[str, Any]:
+    """Ground-truth metrics of ``rt``'s map now, with the sweeper's counts (never for the agent)."""
+    placed = rt.world.objects[0]
+    out: dict[str, Any] = {}
+    if placed.shape is not None:
+        out.update(map_metrics(rt.map, Solid(placed.shape, placed.pose, placed.name)))
+    else:
+        unknown = (
+            "soundness_violations",
+            "contact_error_max_mm",
+            "contact_error_mean_mm",
+            "coverage",
+            "free_coverage",
+        )
+        out.update(dict.fromkeys(unknown))  # no ground-truth solid for a URDF
+        out.update({"map_nodes": rt.map.node_count(), "map_bytes": rt.map.nbytes})
+    out.update(rt.sweeper.stats())
+    out["rigid_collisions"] = rt.world.rigid_collision_count
+    # deepest the distal link sank into an object within its joint limits (ground
+    # truth); past the sweeper's margin, its Empty voxels can be unsound
+    out["finger_penetration_max_mm"] = 1000.0 * rt.world.max_sensing_penetration
+    return out
+
+
+def write_outputs(result: EpisodeResult, out: Path, figure: bool = True) -> dict[str, Path]:
+    """Write ``map.npz``, ``map.png`` (unless not ``figure``) and, last, ``episode.json``."""
+    out.mkdir(parents=True, exist_ok=True)
+    files = {"map": save_map(out / "map.npz", result.map, result.sweeper.sets)}
+    if figure:
+        files["figure"] = plot_map(
+            result.map, result.sweeper.sets, out / "map.png", title=_title(result)
+        )
+    text = json.dumps(result.episode_json(), indent=2, sort_keys=True) + "\n"
+    atomic_write(out / "episode.json", lambda f: f.write(text.encode()))
+    files["episode"] = out / "episode.json"
+    return files
+
+
+def _title(result: EpisodeResult) -> str:
+    m = result.metrics
+    err = m.get("contact_error_max_mm")
+    err_s = "n/a" if err is None else f"{err:.2f} mm"
+    return (
+        f"{result.object_placement.get('kind')} - {result.config.strategy} - "
+        f"{m['sim_time_s']:.0f} s: {m['contact_sets_localized']} localized contacts, "
+        f"max error {err_s}"
+    )

@@ -1,0 +1,198 @@
+"""What defines an episode: :class:`EpisodeConfig`, and the command line's forms of it.
+
+``explorer run``'s flags (``--object box:0.06,0.04,0.08``, ``--friction-cone none``,
+...) are parsed here into DESIGN.md's object spec and an :class:`EpisodeConfig`,
+so that the command line, ``explorer batch`` grids and ``explorer compare`` read
+them the same way.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from explorer.exceptions import InvalidInputError
+
+#: Default dimensions [m] of the primitives when ``--object`` names only the kind.
+DEFAULT_DIMENSIONS = {"box": [0.06, 0.04, 0.08], "cylinder": [0.025, 0.08], "sphere": [0.03]}
+NAMED_OBJECTS = ("l_block", "u_channel")
+
+
+def _numbers(text: str, count: int, what: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError as exc:
+        raise InvalidInputError(f"{what} needs {count} numbers in [m], got {text!r}") from exc
+    if len(values) != count or not all(math.isfinite(v) and v > 0 for v in values):
+        raise InvalidInputError(f"{what} needs {count} positive numbers in [m], got {text!r}")
+    return values
+
+
+def parse_object(
+    text: str,
+    position: Sequence[float] | None = None,
+    yaw: float = 0.0,
+    scale: float = 1.0,
+) -> dict[str, Any]:
+    """Object spec (DESIGN.md's form) from ``--object``, ``--position``, ``--yaw``, ``--scale``.
+
+    Raises:
+        InvalidInputError: an unknown kind, bad dimensions, position, yaw or scale.
+    """
+    if not (math.isfinite(scale) and scale > 0):
+        raise InvalidInputError(f"--scale must be a positive number, got {scale!r}")
+    if not math.isfinite(yaw):
+        raise InvalidInputError(f"--yaw must be a finite angle [rad], got {yaw!r}")
+    pos = [0.5, 0.0] if position is None else [float(v) for v in position]
+    if len(pos) not in (2, 3) or not all(math.isfinite(v) for v in pos):
+        raise InvalidInputError(f"--position takes X Y [Z] in [m], got {position!r}")
+    spec: dict[str, Any]
+    lower = text.lower()
+    if lower.endswith((".obj", ".stl")):
+        spec = {"kind": "mesh", "path": str(Path(text).expanduser())}
+    elif lower.endswith(".urdf"):
+        spec = {"kind": "urdf", "path": str(Path(text).expanduser())}
+    else:
+        kind, _, dims = text.partition(":")
+        if kind in DEFAULT_DIMENSIONS:
+            n = len(DEFAULT_DIMENSIONS[kind])
+            values = _numbers(dims, n, kind) if dims else list(DEFAULT_DIMENSIONS[kind])
+            keys = {"box": ["size"], "cylinder": ["radius", "height"], "sphere": ["radius"]}[kind]
+            spec = {"kind": kind}
+            if kind == "box":
+                spec["size"] = values
+            else:
+                spec.update(dict(zip(keys, values, strict=True)))
+        elif kind in NAMED_OBJECTS and not dims:
+            spec = {"kind": kind}
+        else:
+            raise InvalidInputError(
+                f"unknown object {text!r}; use box[:sx,sy,sz], cylinder[:r,h], sphere[:r], "
+                f"{', '.join(NAMED_OBJECTS)}, or a .obj/.stl/.urdf file"
+            )
+    if spec["kind"] in ("mesh", "urdf") and not Path(spec["path"]).is_file():
+        raise InvalidInputError(f"object file {spec['path']} does not exist")
+    spec.update({"position": pos, "yaw": float(yaw), "scale": float(scale)})
+    return spec
+
+
+@dataclass(frozen=True)
+class EpisodeConfig:
+    """Everything that defines an episode (written to ``episode.json``).
+
+    Attributes:
+        object: the object spec in DESIGN.md's form (``kind``, dimensions,
+            ``position``, ``yaw``, ``scale``, ``path``).
+        strategy: registered strategy name or ``module:Class``.
+        strategy_options: keyword options for the strategy.
+        budget: simulated time [s] of the episode.
+        resolution: voxel edge [m].
+        seed: seed of everything random (noise, strategy).
+        noise: sensor noise preset name (``none``, ``paper``, ``paper15``).
+        target_margin: the target volume is the object's bounding box grown by this [m]
+            (the stand-in for the vision system), cut at the table top.
+        target: explicit target volume ``[[x0, y0, z0], [x1, y1, z1]]`` [m], or None.
+        margin: sweeper safety margin [m]; None derives it from the noise bound
+            and the simulator's penetration bound.
+        span_threshold: contact-set extent classified as localized [m].
+        tip_margin: extra sweeper margin [m] at the distal link's tip while no
+            contact is detected (:class:`explorer.sweeping.sweeper.SweeperOptions`), against
+            the unsensed sinking of a force through the compliant joint; None:
+            what :data:`BLIND_SINKING_BOUND` needs beyond ``margin`` and the half
+            voxel by which a voxel centre must lie inside the object to count
+            (1.2 mm at 1 mm voxels without noise).
+        contact_threshold_deg: deflection that means contact [deg].
+        friction_cone: largest finger-object friction coefficient assumed by the
+            single-contact tests that narrow each new contact set by the direction
+            the joint bends and by how the finger moved while the contact held
+            (:mod:`explorer.sweeping.contact_model`); None opens sets with every candidate,
+            as the paper's Algorithm 1.
+    """
+
+    object: Mapping[str, Any] = field(
+        default_factory=lambda: {"kind": "box", "size": [0.06, 0.04, 0.08]}
+    )
+    strategy: str = "scripted"
+    strategy_options: Mapping[str, Any] = field(default_factory=dict)
+    budget: float = 60.0
+    resolution: float = 0.001
+    seed: int = 0
+    noise: str = "none"
+    target_margin: float = 0.04
+    target: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    margin: float | None = None
+    span_threshold: float = 0.040
+    tip_margin: float | None = None
+    contact_threshold_deg: float = 15.0
+    friction_cone: float | None = 1.0
+
+    def __post_init__(self) -> None:
+        f = self.friction_cone
+        if f is not None and not (isinstance(f, int | float) and np.isfinite(f) and f >= 0):
+            raise InvalidInputError(
+                f"friction_cone must be a friction coefficient >= 0 or None, got {f!r}"
+            )
+        if not (np.isfinite(self.budget) and self.budget > 0):
+            raise InvalidInputError(
+                f"budget must be a positive number of seconds, got {self.budget!r}"
+            )
+        if not (np.isfinite(self.resolution) and self.resolution > 0):
+            raise InvalidInputError(
+                f"resolution must be a positive length [m], got {self.resolution!r}"
+            )
+        if self.resolution < 0.0002:
+            raise InvalidInputError(f"resolution {self.resolution} m is finer than 0.2 mm")
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON-ready form."""
+        d = asdict(self)
+        d["object"] = dict(self.object)
+        d["strategy_options"] = dict(self.strategy_options)
+        return d
+
+
+def episode_config(
+    obj: dict[str, Any],
+    strategy: str,
+    cost: str | None,
+    budget: float,
+    resolution: float,
+    seed: int,
+    noise: str,
+    friction_cone: float | None = EpisodeConfig.friction_cone,
+) -> EpisodeConfig:
+    """The episode of a parsed object spec; a cost (if any) goes to the strategy."""
+    return EpisodeConfig(
+        object=obj,
+        strategy=strategy,
+        strategy_options={"cost": cost} if cost else {},
+        budget=budget,
+        resolution=resolution,
+        seed=seed,
+        noise=noise,
+        friction_cone=friction_cone,
+    )
+
+
+def parse_friction(text: str) -> float | None:
+    """``--friction-cone``: a friction coefficient >= 0, or ``none`` (Algorithm 1 as published).
+
+    Raises:
+        InvalidInputError: neither.
+    """
+    if text.strip().lower() == "none":
+        return None
+    try:
+        mu = float(text)
+    except ValueError:
+        mu = math.nan
+    if not (math.isfinite(mu) and mu >= 0):
+        raise InvalidInputError(
+            f"--friction-cone takes a friction coefficient >= 0 or 'none', got {text!r}"
+        )
+    return mu
