@@ -1,4 +1,10 @@
-"""OMPL planners by name. Plain RRT is not offered: it ignores optimization objectives."""
+"""OMPL planners by name (:data:`PLANNERS`). Plain RRT is refused: it ignores objectives.
+
+A planner of your own is an :class:`Algorithm`, or any callable that builds an
+``ompl.base.Planner`` from a ``SpaceInformation`` (an OMPL planner class is one),
+given as ``module:attr`` or registered under the entry-point group
+``space_sweeping.planners`` (see :mod:`planners.plugins`).
+"""
 
 from __future__ import annotations
 
@@ -9,6 +15,7 @@ from ompl import base as ob
 from ompl import geometric as og
 
 from planners.exceptions import UnknownPlannerError
+from planners.plugins import Registry
 
 
 @dataclass(frozen=True)
@@ -34,42 +41,48 @@ def _rrtstar(si: ob.SpaceInformation) -> ob.Planner:
     return p
 
 
-ALGORITHMS: dict[str, Algorithm] = {
-    a.name: a for a in (
+def _algorithm(name: str, obj: object) -> Algorithm:
+    """A registered :class:`Algorithm`, or one made of a callable ``si -> ob.Planner``."""
+    if isinstance(obj, Algorithm):
+        return obj
+    if callable(obj):  # an OMPL planner class or a factory of one
+        return Algorithm(name, obj, optimizing=False)
+    raise TypeError(f"{obj!r} is neither an Algorithm nor a callable returning an OMPL planner")
+
+
+#: The default: asymptotically optimal, robust with any objective.
+DEFAULT = "rrtstar"
+
+#: Every planner by name; ``--planner`` and :class:`PlannerOptions` look names up here.
+PLANNERS: Registry[Algorithm] = Registry(
+    "planner",
+    "space_sweeping.planners",
+    UnknownPlannerError,
+    _algorithm,
+    builtins={a.name: a for a in (
         Algorithm("rrtstar", _rrtstar, True),
         Algorithm("informed_rrtstar", og.InformedRRTstar, True),
         Algorithm("bitstar", og.BITstar, True),
         Algorithm("aorrtc", og.AORRTC, True),
         Algorithm("rrtconnect", og.RRTConnect, False),
-    )
-}
-#: The default: asymptotically optimal, robust with any objective.
-DEFAULT = "rrtstar"
-
-
-def _key(name: str) -> str:
-    return name.strip().lower().replace("*", "star").replace("-", "_").replace(" ", "_")
-
-
-_ALIASES = {"rrt_star": "rrtstar", "informedrrtstar": "informed_rrtstar",
-            "informed_rrt_star": "informed_rrtstar", "bit_star": "bitstar",
-            "rrt_connect": "rrtconnect"}
+    )},
+    aliases={"rrt_star": "rrtstar", "informedrrtstar": "informed_rrtstar",
+             "informed_rrt_star": "informed_rrtstar", "bit_star": "bitstar",
+             "rrt_connect": "rrtconnect"},
+    refused={"rrt": "plain RRT ignores optimization objectives: use rrtstar for cost-driven "
+                    "planning or rrtconnect for feasibility"},
+)
 
 
 def algorithm(name: str) -> Algorithm:
-    """The planner registered as ``name`` (case, ``*``/``star`` and ``-``/``_`` are free).
+    """The planner registered as ``name``, ``module:attr`` or entry point (see :data:`PLANNERS`).
 
     Raises:
         UnknownPlannerError: unknown name (lists the available ones); ``rrt`` says why not.
     """
-    key = _ALIASES.get(_key(name), _key(name))
-    if key in ALGORITHMS:
-        return ALGORITHMS[key]
-    hint = ("plain RRT ignores optimization objectives: use rrtstar for cost-driven "
-            "planning or rrtconnect for feasibility") if key == "rrt" else ""
-    raise UnknownPlannerError(name, list(ALGORITHMS), hint)
+    return PLANNERS.load(name)
 
 
 def available_planners() -> list[str]:
-    """Names of the registered planners, sorted."""
-    return sorted(ALGORITHMS)
+    """Names of the registered and installed planners, sorted."""
+    return PLANNERS.names()

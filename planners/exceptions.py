@@ -7,31 +7,29 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from planners.plugins import PluginCheckError, UnknownPluginError
+
 
 class PlannersError(Exception):
     """Root of every error raised by :mod:`planners`."""
 
 
-class UnknownNameError(PlannersError, KeyError):
+class UnknownNameError(PlannersError, UnknownPluginError):
     """A planner or cost function was asked for by a name nobody registered.
+
+    The message lists the available names and the closest one
+    (:class:`planners.plugins.UnknownPluginError`, which strategies share).
 
     Attributes:
         kind: what was looked up ("planner", "cost function").
         name: the unknown name.
         available: the names that would have worked, sorted.
+        suggestion: the closest available name, or None.
         hint: extra advice (how to install or spell one).
     """
 
     def __init__(self, kind: str, name: str, available: Sequence[str], hint: str = "") -> None:
-        self.kind = kind
-        self.name = name
-        self.available = tuple(sorted(available))
-        self.hint = hint
-        msg = f"unknown {kind} {name!r}; available: {', '.join(self.available)}"
-        super().__init__(msg + (f" ({hint})" if hint else ""))
-
-    def __str__(self) -> str:  # KeyError would quote the whole message
-        return str(self.args[0])
+        UnknownPluginError.__init__(self, kind, name, available, hint)
 
 
 class UnknownPlannerError(UnknownNameError):
@@ -46,6 +44,10 @@ class UnknownCostError(UnknownNameError):
 
     def __init__(self, name: str, available: Sequence[str], hint: str = "") -> None:
         super().__init__("cost function", name, available, hint)
+
+
+class CostCheckError(PlannersError, PluginCheckError):
+    """A cost function failed :func:`planners.costs.check_cost` (every problem listed)."""
 
 
 class CostSpecError(PlannersError, ValueError):

@@ -325,8 +325,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         except (OSError, ValueError):  # no file descriptor behind stderr: go without
             pass
     import_pybullet_quietly()
-    from planners.exceptions import CostSpecError, UnknownNameError
+    from planners.exceptions import CostSpecError
     from planners.exceptions import OptionsError as PlannerOptionsError
+    from planners.plugins import UnknownPluginError
     from sim.exceptions import ObjectPlacementError, ObjectSpecError
 
     bad_input = (
@@ -334,7 +335,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         MapFormatError,
         ObjectSpecError,
         ObjectPlacementError,
-        UnknownNameError,
+        UnknownPluginError,
         CostSpecError,
         PlannerOptionsError,
     )
@@ -346,8 +347,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except bad_input as exc:
-        message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"explorer: error: {message}", file=sys.stderr)
+        print(f"explorer: error: {exc}", file=sys.stderr)
         return 2
     except ExplorerError as exc:
         print(f"explorer: failed: {exc}", file=sys.stderr)

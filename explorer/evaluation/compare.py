@@ -1,11 +1,11 @@
 """``explorer compare``: the same objects, seeds and budget under several strategies and costs.
 
 Every combination (object x strategy x cost x seed) is one episode run by
-:func:`run_compare_task` — with :func:`explorer.runtime.episode.run_episode`, the strategy
+:func:`run_compare_task` — with :func:`explorer.evaluation.episodes.run_episode`, the strategy
 wrapped in :class:`explorer.strategies.recorded.RecordedStrategy` so the map's
-Contact voxels are sampled during the episode. Costs apply to strategies that take a
-``cost`` option (``planned`` and ``module:Class`` strategies); others run once with
-no cost. Written to ``out_dir``:
+Contact voxels are sampled during the episode. Costs apply to strategies whose options have
+a ``cost`` (``planned``, and any ``module:Class`` strategy that declares one); others
+run once with no cost. Written to ``out_dir``:
 
 - ``episodes/<id>/episode.json`` and ``curve.csv`` (coverage against simulated time),
 - ``compare.csv``: one row per episode (the batch table's columns),
@@ -34,8 +34,6 @@ import numpy as np
 from explorer.evaluation.batch import COLUMNS
 from explorer.io.map_io import atomic_write
 
-#: Strategies that take the ``cost`` option.
-COSTED = ("planned",)
 #: Simulated time [s] between coverage samples.
 SAMPLE_INTERVAL = 1.0
 
@@ -68,7 +66,12 @@ class CompareTask:
 
 
 def _strategy_takes_cost(name: str) -> bool:
-    return name in COSTED or name.endswith(":PlannedStrategy")
+    """Whether the strategy ``name`` has a ``cost`` option."""
+    from dataclasses import fields
+
+    from explorer.strategies import strategy_class
+
+    return "cost" in {f.name for f in fields(strategy_class(name).options_class)}
 
 
 def coverage_curve(samples: Sequence[tuple[float, np.ndarray]], placement: dict[str, Any],

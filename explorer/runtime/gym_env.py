@@ -34,6 +34,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from explorer.exceptions import ResetNeededError
 from explorer.map.voxel_map import State
 from explorer.runtime.config import EpisodeConfig
 from explorer.runtime.episode import EpisodeRuntime
@@ -143,7 +144,7 @@ class SpaceSweepingEnv(gym.Env):
     # -- internals ------------------------------------------------------------------------
     def _require(self) -> EpisodeRuntime:
         if self._rt is None:
-            raise RuntimeError("call reset() before step()")
+            raise ResetNeededError("call reset() before step()")
         return self._rt
 
     def _approach(self) -> None:

@@ -15,10 +15,12 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar, Final
+from typing import TYPE_CHECKING, Any, ClassVar, Final
 
 import numpy as np
 from numpy.typing import NDArray
+
+from explorer.runtime.options import Options
 
 if TYPE_CHECKING:
     from explorer.sweeping.sweeper import Sweeper, UpdateResult
@@ -85,12 +87,24 @@ class Tick:
 
 
 class Strategy(ABC):
-    """Base class of strategies; one concrete class per file, registered by ``name``."""
+    """Base class of strategies; one concrete class per file, registered by ``name``.
+
+    A strategy's options are its :attr:`options_class` dataclass (frozen, validated);
+    ``Strategy(**values)`` or ``Strategy(options, **values)`` builds them, an
+    unknown or bad option is an :class:`~explorer.exceptions.InvalidInputError`,
+    and :meth:`describe` is the options as JSON. A subclass that takes no options
+    keeps the empty :class:`~explorer.runtime.options.Options`.
+    """
 
     name: ClassVar[str]
+    #: the dataclass of this strategy's options
+    options_class: ClassVar[type[Options]] = Options
     #: wall time [s] of each planning decision, for strategies that plan (reported
     #: as ``planning_time_p50_s``); a planning strategy sets its own list
     planning_times: Sequence[float] = ()
+
+    def __init__(self, options: Options | None = None, /, **values: Any) -> None:
+        self.options = self.options_class.of(options, **values)
 
     @abstractmethod
     def reset(self, ctx: StrategyContext, obs: Observation) -> None:
@@ -101,5 +115,5 @@ class Strategy(ABC):
         """The command for this tick: a new path, ``None`` (carry on) or :data:`DONE`."""
 
     def describe(self) -> dict[str, object]:
-        """JSON-ready description for ``episode.json``."""
-        return {"name": self.name}
+        """JSON-ready description for ``episode.json``: the name and the options."""
+        return {"name": self.name, **self.options.to_json()}

@@ -10,7 +10,7 @@ what a top-down grasp across the object's narrow horizontal side needs:
    (the closing axis), at ``columns`` offsets along the face and ``depths``
    below the top, each run as the scripted strategy runs them (tilted finger,
    guarded approach, back-off and sweeps), with the first ``variants`` of its
-   roll variants.
+   roll variants (:func:`explorer.strategies.layouts.probe_variants`).
 2. **Clearing lines**: the finger held straight down, its tip run (guarded)
    down the columns beside those two faces where the hand's fingers go, from
    above the target volume to below the lowest pad, and across a slab just
@@ -25,22 +25,26 @@ to objects not seen before; an object whose narrow side does not fit the hand
 opening still gets probes and clearing lines, and :mod:`explorer.grasping.grasps` will
 say the pairs are too wide.
 
-Safety is the scripted strategy's: every line keeps the rigid bodies
-``clearance`` outside the object's box and the distal link above the table.
+Safety is the probes' (:mod:`explorer.strategies.probes`): every line keeps the
+rigid bodies ``clearance`` outside the object's box and the distal link above
+the table.
 """
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
-from explorer.exceptions import InvalidInputError
-from explorer.runtime.strategy import DONE, Done, Tick
-from explorer.strategies.scripted import _Z, ScriptedStrategy, _Site, _Variant
+from explorer.runtime.strategy import DONE, Done, Strategy, StrategyContext, Tick
+from explorer.strategies.layouts import ProbeSequence, finger_section, object_box, probe_variants
+from explorer.strategies.probes import ProbeExecutor, ProbeOptions
+from explorer.strategies.sites import Z_AXIS, Site
 from explorer.sweeping.sweeper import Sweeper
 from sim.control import JointPath
 from sim.hand import panda_hand_geometry
+from sim.world import Observation
 
 
 def cover(a: float, b: float, width: float) -> list[float]:
@@ -51,65 +55,73 @@ def cover(a: float, b: float, width: float) -> list[float]:
     return [float(v) for v in np.linspace(a + width / 2, b - width / 2, n)]
 
 
-class GraspPrepStrategy(ScriptedStrategy):
-    """Probe two opposite faces and sweep the space a top-down grasp needs.
+@dataclass(frozen=True)
+class GraspPrepOptions(ProbeOptions):
+    """Options of ``grasp``: how probes move (:class:`ProbeOptions`), and where.
 
-    Args:
+    Attributes:
+        target_margin: how much [m] the target volume was grown around the object.
         depths: heights [m] below the top of the object's box of the contacts
             probed (the grasp centres' heights).
         columns: offsets [m] along each face, from its centre, of the probes.
-        variants: how many of the scripted roll variants to run per probe (1-5:
+        variants: how many of the probe variants to run per probe (1-5:
             straight, rolled both ways, shifted both ways).
         jaw_clearance: gap [m] between an open jaw and its contact the
             clearing lines leave room for (the grasp planner's default).
         gap: how far [m] outside the object's box the clearing lines run.
-        **options: the scripted strategy's options (tilt, roll, clearance, ...).
+    """
+
+    target_margin: float = 0.04
+    depths: tuple[float, ...] = (0.016, 0.028)
+    columns: tuple[float, ...] = (-0.009, 0.0, 0.009)
+    variants: int = 1
+    jaw_clearance: float = 0.008
+    gap: float = 0.001
+
+    def validate(self) -> None:  # noqa: D102
+        super().validate()
+        if not self.depths or min(self.depths) <= 0 or not self.columns:
+            raise self._fail("depths", "lengths > 0 [m], with at least one column")
+        if not 1 <= self.variants <= 5:
+            raise self._fail("variants", "in 1..5")
+        self.require_at_least(0.0, "target_margin", "gap", "jaw_clearance")
+        self.require_finite("columns")
+
+
+class GraspPrepStrategy(Strategy):
+    """Probe two opposite faces and sweep the space a top-down grasp needs.
+
+    Options: :class:`GraspPrepOptions` (keywords or an instance).
     """
 
     name: ClassVar[str] = "grasp"
+    options_class: ClassVar[type[GraspPrepOptions]] = GraspPrepOptions
+    options: GraspPrepOptions
 
-    def __init__(
-        self,
-        depths: tuple[float, ...] = (0.016, 0.028),
-        columns: tuple[float, ...] = (-0.009, 0.0, 0.009),
-        variants: int = 1,
-        jaw_clearance: float = 0.008,
-        gap: float = 0.001,
-        **options: Any,
-    ) -> None:
-        options.setdefault("face_lines", ())  # its own clearing lines cover those columns
-        super().__init__(**options)
-        self.depths = tuple(float(v) for v in depths)
-        self.columns = tuple(float(v) for v in columns)
-        self.n_variants = int(variants)
-        self.jaw_clearance = float(jaw_clearance)
-        self.gap = float(gap)
-        if not self.depths or min(self.depths) <= 0 or not self.columns:
-            raise InvalidInputError("grasp strategy needs depths > 0 [m] and at least one column")
-        if not 1 <= self.n_variants <= 5:
-            raise InvalidInputError(f"variants must lie in 1..5, got {variants!r}")
-        if not (np.isfinite(self.gap) and self.gap >= 0 and self.jaw_clearance >= 0):
-            raise InvalidInputError("gap and jaw_clearance must be lengths >= 0 [m]")
-
-    def _variants(self) -> list[_Variant]:
-        return super()._variants()[: self.n_variants]
+    def reset(self, ctx: StrategyContext, obs: Observation) -> None:  # noqa: D102
+        o = self.options
+        self._ctx = ctx
+        self._lo, self._hi = object_box(ctx, o.target_margin)
+        self.probes = ProbeExecutor(o)
+        self.probes.reset(ctx, obs, self._lo, self._hi)
+        self.sequence = ProbeSequence(self.sites(), probe_variants(o.roll, o.side)[: o.variants])
 
     def closing_axis(self) -> int:
         """World axis (0: x, 1: y) across the object's narrow horizontal side."""
         size = self._hi - self._lo
         return 0 if size[0] < size[1] else 1
 
-    def _sites(self) -> list[_Site]:
-        ctx = self._ctx
-        assert ctx is not None
+    def sites(self) -> list[Site]:
+        """The probes' sites on the two faces, then the clearing lines."""
+        o = self.options
         lo, hi = self._lo, self._hi
         c = 0.5 * (lo + hi)
         ax = self.closing_axis()
         ox = 1 - ax
         half_face = 0.5 * float(hi[ox] - lo[ox])
-        cols = [v for v in self.columns if abs(v) <= half_face] or [0.0]
-        depths = [d for d in self.depths if d < hi[2] - lo[2]] or [0.5 * float(hi[2] - lo[2])]
-        sites: list[_Site] = []
+        cols = [v for v in o.columns if abs(v) <= half_face] or [0.0]
+        depths = [d for d in o.depths if d < hi[2] - lo[2]] or [0.5 * float(hi[2] - lo[2])]
+        sites: list[Site] = []
         for sign in (-1.0, 1.0):
             n = np.zeros(3)
             n[ax] = sign
@@ -119,22 +131,22 @@ class GraspPrepStrategy(ScriptedStrategy):
                     p[ax] = hi[ax] if sign > 0 else lo[ax]
                     p[ox] = c[ox] + off
                     p[2] = hi[2] - depth
-                    sites.append(_Site(p, -n, False))
+                    sites.append(Site(p, -n, False))
         sites += self._clearing_lines(ax, cols, depths)
         return sites
 
-    def _clearing_lines(self, ax: int, cols: list[float], depths: list[float]) -> list[_Site]:
+    def _clearing_lines(self, ax: int, cols: list[float], depths: list[float]) -> list[Site]:
         """Vertical lines beside the two faces (fingers) and a horizontal slab (palm)."""
         ctx = self._ctx
-        assert ctx is not None
+        opt = self.options
         lo, hi = self._lo, self._hi
         c = 0.5 * (lo + hi)
         ox = 1 - ax
         res = 0.001
-        section = self._finger_section()
+        section = finger_section(ctx.finger)
         width = section - 2 * res - 0.002  # what one pass empties, with room to spare
         hand = panda_hand_geometry()
-        opening = float(hi[ax] - lo[ax]) + 2 * self.jaw_clearance
+        opening = float(hi[ax] - lo[ax]) + 2 * opt.jaw_clearance
         parts = hand.parts(min(opening, hand.max_opening))
         fingers = [(pc, ph) for box, pc, ph in parts if box.side]
         palm = [(pc, ph) for box, pc, ph in parts if not box.side]
@@ -143,9 +155,9 @@ class GraspPrepStrategy(ScriptedStrategy):
         lowest = max(float(pc[2]) + float(ph[2]) for pc, ph in fingers) - hand.tcp
         z_top = float(ctx.target_hi[2]) + 0.005
         z_low = float(hi[2]) - max(depths) - lowest - 2 * res
-        sites: list[_Site] = []
+        sites: list[Site] = []
         along = cover(c[ox] + min(cols) - finger_x, c[ox] + max(cols) + finger_x, width)
-        across = cover(self.gap + 0.5 * (section - width), self.jaw_clearance + reach + res, width)
+        across = cover(opt.gap + 0.5 * (section - width), opt.jaw_clearance + reach + res, width)
         for sign in (-1.0, 1.0):
             face = hi[ax] if sign > 0 else lo[ax]
             for a in across:
@@ -156,7 +168,7 @@ class GraspPrepStrategy(ScriptedStrategy):
                     p[2] = z_top
                     end = p.copy()
                     end[2] = z_low
-                    sites.append(_Site(p, -_Z, False, end))
+                    sites.append(Site(p, -Z_AXIS, False, end))
         # the palm: a slab just above the top, across the whole target volume
         palm_x = max(float(ph[0]) for _, ph in palm) + res
         z_slab = float(hi[2]) + 0.006
@@ -170,24 +182,21 @@ class GraspPrepStrategy(ScriptedStrategy):
             end = p.copy()
             p[ax], end[ax] = (t_lo, t_hi) if k % 2 == 0 else (t_hi, t_lo)
             d = end - p
-            sites.append(_Site(p, d / np.linalg.norm(d), False, end))
+            sites.append(Site(p, d / np.linalg.norm(d), False, end))
         return sites
 
     def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | Done | None:
-        """The scripted loop; :data:`DONE` once every probe and line has run."""
-        cmd = super().next_command(tick, sweeper)
-        if cmd is None and self._plan_done():
+        """The probes in order; :data:`DONE` once every probe and line has run."""
+        cmd = self.probes.next_command(tick, lambda: self.sequence.next_probe(self.probes))
+        if cmd is None and self.sequence.exhausted and self.probes.idle:
             return DONE
         return cmd
 
     def describe(self) -> dict[str, object]:
         """Options, and whether the budget let every probe and clearing line run."""
         d = super().describe()
-        for unused in ("top_grid", "side_columns", "side_levels", "faces", "top_tilt"):
-            d.pop(unused, None)
-        d.update(name=self.name, depths=list(self.depths), columns=list(self.columns),
-                 variants=self.n_variants, jaw_clearance=self.jaw_clearance, gap=self.gap)
-        if self._ctx is not None:
-            d.update(probes_planned=len(self._probes), probes_started=self._next,
-                     complete=self._plan_done())
+        if hasattr(self, "sequence"):
+            done = self.sequence.exhausted and self.probes.idle
+            d.update(probes_planned=len(self.sequence.entries),
+                     probes_started=self.sequence.started, complete=done)
         return d

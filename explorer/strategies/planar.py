@@ -32,14 +32,14 @@ the hand on the robot's side of the object.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from explorer.exceptions import InvalidInputError
+from explorer.runtime.options import Options
 from explorer.runtime.strategy import DONE, Done, Strategy, StrategyContext, Tick
 from explorer.sweeping.sweeper import Sweeper
 from robots.finger import FingerSpec
@@ -50,6 +50,8 @@ from sim.world import Observation
 _Z = np.array([0.0, 0.0, 1.0])
 #: An IK target: a distal pose (4x4) and the finger angles (2,) it is held at (None: 0).
 _Target = tuple[NDArray[np.float64], NDArray[np.float64] | None]
+#: The guide when none is given: the default box's outline.
+_DEFAULT_GUIDE = {"kind": "rectangle", "center": [0.5, 0.0], "size": [0.06, 0.04]}
 
 
 @dataclass(frozen=True)
@@ -91,10 +93,11 @@ def _arange(length: float, step: float) -> NDArray[np.float64]:
     return np.linspace(0.0, length, n + 1)
 
 
-class PlanarStrokeStrategy(Strategy):
-    """Stroke and roll the finger around ``guide`` in the plane ``z = plane_z``.
+@dataclass(frozen=True)
+class PlanarOptions(Options):
+    """Options of the planar stroking strategy.
 
-    Args:
+    Attributes:
         guide: the experimenter's view of the object: ``{"kind": "rectangle",
             "center": [x, y], "size": [sx, sy]}`` or ``{"kind": "circle",
             "center": [x, y], "radius": r}`` [m] (axis-aligned rectangle), with
@@ -131,56 +134,56 @@ class PlanarStrokeStrategy(Strategy):
         min_clearance: plans whose arm comes closer than this [m] are refused.
     """
 
-    name: ClassVar[str] = "planar"
+    guide: Mapping[str, Any] = field(default_factory=lambda: dict(_DEFAULT_GUIDE))
+    plane_z: float = 0.12
+    deflection: float = 0.30
+    press: float = 0.0002
+    standoff: float = 0.002
+    alpha_max: float = float(np.deg2rad(20.0))
+    wave: float = 0.012
+    step: float = 0.0015
+    roll_step: float = float(np.deg2rad(3.0))
+    corner_s: float = 0.008
+    s_min: float = 0.004
+    arc_alpha: tuple[float, float] = (float(np.deg2rad(15.0)), float(np.deg2rad(45.0)))
+    s_max: float = 0.045
+    lift: float = 0.07
+    max_velocity: float | None = None
+    max_acceleration: float = 3.0
+    seeds: int = 16
+    max_joint_step: float = 0.15
+    centring: float = 0.1
+    good_clearance: float = 0.02
+    min_clearance: float = 0.0
 
-    def __init__(
-        self,
-        guide: Mapping[str, Any] | None = None,
-        plane_z: float = 0.12,
-        deflection: float = 0.30,
-        press: float = 0.0002,
-        standoff: float = 0.002,
-        alpha_max: float = float(np.deg2rad(20.0)),
-        wave: float = 0.012,
-        step: float = 0.0015,
-        roll_step: float = float(np.deg2rad(3.0)),
-        corner_s: float = 0.008,
-        s_min: float = 0.004,
-        arc_alpha: tuple[float, float] = (float(np.deg2rad(15.0)), float(np.deg2rad(45.0))),
-        s_max: float = 0.045,
-        lift: float = 0.07,
-        max_velocity: float | None = None,
-        max_acceleration: float = 3.0,
-        seeds: int = 16,
-        max_joint_step: float = 0.15,
-        centring: float = 0.1,
-        good_clearance: float = 0.02,
-        min_clearance: float = 0.0,
-    ) -> None:
-        self.guide = dict(guide or {"kind": "rectangle", "center": [0.5, 0.0],
-                                    "size": [0.06, 0.04]})  # fmt: skip
-        if self.guide.get("kind") not in ("rectangle", "circle"):
-            raise InvalidInputError(f"guide kind must be rectangle or circle, got {self.guide!r}")
-        self.plane_z = float(plane_z)
-        self.deflection = float(deflection)
-        self.press = float(press)
-        self.standoff = float(standoff)
-        self.alpha_max = float(alpha_max)
-        self.wave = float(wave)
-        self.step = float(step)
-        self.roll_step = float(roll_step)
-        self.corner_s = float(corner_s)
-        self.s_min, self.s_max = float(s_min), float(s_max)
-        self.arc_alpha = (float(arc_alpha[0]), float(arc_alpha[1]))
-        self.lift = float(lift)
+    def validate(self) -> None:  # noqa: D102
+        guide = dict(self.guide)
+        object.__setattr__(self, "guide", guide)  # a copy: the caller's dict stays theirs
+        if guide.get("kind") not in ("rectangle", "circle"):
+            raise self._fail("guide", "a rectangle or a circle")
+        self.require_finite("plane_z", "alpha_max", "arc_alpha", "min_clearance")
+        self.require_positive("deflection", "wave", "step", "roll_step", "lift",
+                              "max_acceleration", "max_joint_step")
+        self.require_at_least(0.0, "press", "standoff", "corner_s", "s_min", "s_max",
+                              "centring", "good_clearance")
+        self.require_positive("max_velocity", optional=True)
+        self.require_at_least(1, "seeds")
+
+
+class PlanarStrokeStrategy(Strategy):
+    """Stroke and roll the finger around ``guide`` in the plane ``z = plane_z``.
+
+    Options: :class:`PlanarOptions` (keywords or an instance).
+    """
+
+    name: ClassVar[str] = "planar"
+    options_class: ClassVar[type[PlanarOptions]] = PlanarOptions
+    options: PlanarOptions
+
+    def __init__(self, options: PlanarOptions | None = None, /, **values: Any) -> None:
+        super().__init__(options, **values)
         self._roll = 0
-        self.max_velocity = max_velocity
-        self.max_acceleration = float(max_acceleration)
-        self.seeds = int(seeds)
-        self.max_joint_step = float(max_joint_step)
-        self.centring = float(centring)
-        self.good_clearance = float(good_clearance)
-        self.min_clearance = float(min_clearance)
+        self._seeds = self.options.seeds
         self._ctx: StrategyContext | None = None
         self.unplanned_passes: list[int] = []
 
@@ -193,7 +196,7 @@ class PlanarStrokeStrategy(Strategy):
         the hand on the robot's side of the object (stroke direction with x >= 0
         where it can); the second runs the other way round.
         """
-        g = self.guide
+        g = self.options.guide
         center = np.asarray(g["center"], dtype=np.float64)
         if g["kind"] == "circle":
             r = float(g["radius"])
@@ -224,16 +227,16 @@ class PlanarStrokeStrategy(Strategy):
         With ``tip`` the tip corner touches instead, rocking between ``arc_alpha``.
         """
         out = []
-        lo, hi = self.arc_alpha
-        for u in _arange(abs(a1 - a0) * r, self.step):
+        lo, hi = self.options.arc_alpha
+        for u in _arange(abs(a1 - a0) * r, self.options.step):
             a = a0 + sense * u / r
             n = np.array([np.cos(a), np.sin(a)])
             t = _rot(n, sense * np.pi / 2)
-            w = _tri(u / self.wave)
+            w = _tri(u / self.options.wave)
             if tip:
                 out.append(ContactPose(center + r * n, n, t, lo + (hi - lo) * w, 0.0))
             else:
-                s = self.s_min + (self.s_max - self.s_min) * w
+                s = self.options.s_min + (self.options.s_max - self.options.s_min) * w
                 out.append(ContactPose(center + r * n, n, t, 0.0, s))
         return out
 
@@ -245,9 +248,10 @@ class PlanarStrokeStrategy(Strategy):
         t = _unit(b - a)
         n = _rot(t, -sense * np.pi / 2)
         length = float(np.linalg.norm(b - a))
-        cycles = max(1, round(length / self.wave))
-        return [ContactPose(a + u * t, n, t, self.alpha_max * _tri(u * cycles / length), 0.0)
-                for u in _arange(length, self.step)]  # fmt: skip
+        cycles = max(1, round(length / self.options.wave))
+        top = self.options.alpha_max
+        return [ContactPose(a + u * t, n, t, top * _tri(u * cycles / length), 0.0)
+                for u in _arange(length, self.options.step)]  # fmt: skip
 
     def _corner(self, a: NDArray, b: NDArray, c: NDArray, sense: int) -> list[ContactPose]:
         """Roll about corner ``b`` from face ``a``-``b`` onto face ``b``-``c``.
@@ -256,12 +260,13 @@ class PlanarStrokeStrategy(Strategy):
         """
         t = _unit(b - a)
         n = _rot(t, -sense * np.pi / 2)
-        out = [ContactPose(b, n, t, 0.0, float(s)) for s in _arange(self.corner_s, self.step)]
+        o = self.options
+        out = [ContactPose(b, n, t, 0.0, float(s)) for s in _arange(o.corner_s, o.step)]
         t2 = _unit(c - b)
         turn = float(np.arccos(np.clip(t @ t2, -1.0, 1.0)))
-        for phi in _arange(turn, self.roll_step)[1:]:
+        for phi in _arange(turn, self.options.roll_step)[1:]:
             tr = _rot(t, sense * phi)
-            out.append(ContactPose(b, _rot(tr, -sense * np.pi / 2), tr, 0.0, self.corner_s))
+            out.append(ContactPose(b, _rot(tr, -sense * np.pi / 2), tr, 0.0, self.options.corner_s))
         return out
 
     def distal_pose(self, cp: ContactPose, offset: float = 0.0) -> NDArray[np.float64]:
@@ -271,7 +276,7 @@ class PlanarStrokeStrategy(Strategy):
         d = np.cos(cp.alpha) * cp.t - np.sin(cp.alpha) * cp.n
         m = -(np.sin(cp.alpha) * cp.t + np.cos(cp.alpha) * cp.n)  # face normal, to the object
         centre = cp.c - (half[2] - cp.s) * d - half[1] * m + offset * cp.n
-        return make_pose(self._frame(d, self._roll), [centre[0], centre[1], self.plane_z])
+        return make_pose(self._frame(d, self._roll), [centre[0], centre[1], self.options.plane_z])
 
     @staticmethod
     def _frame(d: NDArray[np.float64], roll: int) -> NDArray[np.float64]:
@@ -290,13 +295,13 @@ class PlanarStrokeStrategy(Strategy):
         # the proximal axis must lean towards the object (m): about x it is
         # cos(a) d + sin(a) y_distal, about y it is cos(b) d - sin(b) x_distal
         if self._roll in (0, 2):
-            return np.array([self.deflection * np.sign(m @ R[:2, 1]), 0.0])
-        return np.array([0.0, -self.deflection * np.sign(m @ R[:2, 0])])
+            return np.array([self.options.deflection * np.sign(m @ R[:2, 1]), 0.0])
+        return np.array([0.0, -self.options.deflection * np.sign(m @ R[:2, 0])])
 
     # ------------------------------------------------------------------ clearance
     def _prism_distance(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
         """Distance [m] of points (n, 3) to the guide's solid (a prism on the table)."""
-        g = self.guide
+        g = self.options.guide
         c = np.asarray(g["center"], dtype=np.float64)
         h = float(g.get("height", 0.16))
         if g["kind"] == "circle":
@@ -391,7 +396,7 @@ class PlanarStrokeStrategy(Strategy):
             Jp = J.T @ np.linalg.solve(J @ J.T + eye6, eye7[:6, :6])
             dq = Jp @ e
             if it == 0:  # one null-space step per call; then converge on the pose alone
-                dq += (eye7 - Jp @ J) @ ((mid - q[:7]) * (self.centring / span))
+                dq += (eye7 - Jp @ J) @ ((mid - q[:7]) * (self.options.centring / span))
             step = np.abs(dq).max()
             if step > 0.2:
                 dq *= 0.2 / step
@@ -411,7 +416,7 @@ class PlanarStrokeStrategy(Strategy):
             r = self._ik(T, angles, q, 100 if jump and k == 0 else 40)
             if r is None:
                 return None
-            if np.max(np.abs(r - q)) > self.max_joint_step and not (jump and k == 0):
+            if np.max(np.abs(r - q)) > self.options.max_joint_step and not (jump and k == 0):
                 return None
             q = r
             out.append(q)
@@ -448,24 +453,24 @@ class PlanarStrokeStrategy(Strategy):
         ctx = self._ctx
         assert ctx is not None
         # zig-zag out of contact: the band beyond the finger's far side is swept too
-        free: list[_Target] = [(self.distal_pose(cp, self.standoff + 0.004 * (i % 2)), None)
+        free: list[_Target] = [(self.distal_pose(cp, self.options.standoff + 0.004 * (i % 2)), None)
                                for i, cp in enumerate(poses)]  # fmt: skip
         angles = [self.finger_angles(cp) for cp in poses]
-        contact: list[_Target] = [(self.distal_pose(cp, -self.press), a)
+        contact: list[_Target] = [(self.distal_pose(cp, -self.options.press), a)
                                   for cp, a in zip(poses, angles, strict=True)]  # fmt: skip
-        approach: list[_Target] = [(self.distal_pose(poses[0], off), None)
-                                   for off in np.linspace(self.standoff, 0.0, 4)[1:]]  # fmt: skip
+        offsets = np.linspace(self.options.standoff, 0.0, 4)[1:]
+        approach: list[_Target] = [(self.distal_pose(poses[0], off), None) for off in offsets]
         approach += [(contact[0][0], f * angles[0]) for f in (0.25, 0.5, 0.75)]
         # out of the plane straight up: the solid is a prism, and the finger is outside it
         # release the spring where the finger is, so that contact ends before it moves
         out_end: list[_Target] = [
-            (self.distal_pose(poses[-1], -self.press * f), f * angles[-1])
+            (self.distal_pose(poses[-1], -self.options.press * f), f * angles[-1])
             for f in np.linspace(1.0, 0.0, 5)
         ]  # fmt: skip
         out_end += [(self.distal_pose(poses[-1], off), None)
-                    for off in np.linspace(0.0, self.standoff, 3)[1:]]  # fmt: skip
+                    for off in np.linspace(0.0, self.options.standoff, 3)[1:]]  # fmt: skip
         up_end: list[_Target] = [(self._lifted(free[-1][0], h), None)
-                                 for h in _arange(self.lift, 0.005)[1:]]  # fmt: skip
+                                 for h in _arange(self.options.lift, 0.005)[1:]]  # fmt: skip
 
         def complete(lap: NDArray) -> list[tuple[NDArray, bool]] | None:
             # down at the pass's end, sweep back to its start out of contact, then stroke
@@ -487,14 +492,14 @@ class PlanarStrokeStrategy(Strategy):
 
         ranked: list[tuple[float, NDArray]] = []
         seeds = [*self._pool[::-1], *(rng.uniform(ctx.q_lower, ctx.q_upper)
-                                       for _ in range(self.seeds))]  # fmt: skip
+                                       for _ in range(self._seeds))]  # fmt: skip
         for q_seed in seeds:
             lap = self._lap(free, q_seed)
             if lap is None:
                 self.failures["lap"] += 1
                 continue
             score = min(self.clearance(q) for q in lap[:: max(1, len(lap) // 20)])
-            if score >= self.good_clearance:
+            if score >= self.options.good_clearance:
                 plan = complete(lap)
                 if plan is not None:
                     self._pool.append(lap[0])
@@ -542,17 +547,17 @@ class PlanarStrokeStrategy(Strategy):
             best: tuple[float, int, list[tuple[NDArray, bool]], list[NDArray]] | None = None
             order = sorted(range(4), key=lambda r: r not in self.rolls[-1:])
             tries = [(poses, roll) for poses in alternatives for roll in order]
-            seeds = self.seeds
+            seeds = self.options.seeds
             for k, (poses, roll) in enumerate(tries * 2):  # a second round with more seeds
                 if k == len(tries):
                     if best is not None:
                         break
-                    self.seeds = 3 * seeds
-                if best is not None and best[0] >= self.good_clearance:
+                    self._seeds = 3 * seeds
+                if best is not None and best[0] >= self.options.good_clearance:
                     break
                 self._roll = roll
                 plan = self._pass_plan(poses, ctx.rng)
-                if plan is None or plan[0] < self.min_clearance:
+                if plan is None or plan[0] < self.options.min_clearance:
                     continue
                 jump, safe = self._jump(start, plan[1][0][0][0])
                 if not safe:
@@ -560,7 +565,7 @@ class PlanarStrokeStrategy(Strategy):
                     continue
                 if best is None or plan[0] > best[0]:
                     best = (plan[0], roll, plan[1], jump)
-            self.seeds = seeds
+            self._seeds = seeds
             if best is None:
                 self.unplanned_passes.append(index)
                 continue
@@ -591,17 +596,14 @@ class PlanarStrokeStrategy(Strategy):
             return DONE
         w, free = self._blocks[self._next]
         self._next += 1
-        v = self.max_velocity or ctx.max_joint_velocity
+        v = self.options.max_velocity or ctx.max_joint_velocity
+        a = self.options.max_acceleration
         if free:
-            return JointPath(w, max_velocity=2 * v, max_acceleration=2 * self.max_acceleration)
-        return JointPath(w, max_velocity=v, max_acceleration=self.max_acceleration)
+            return JointPath(w, max_velocity=2 * v, max_acceleration=2 * a)
+        return JointPath(w, max_velocity=v, max_acceleration=a)
 
-    def describe(self) -> dict[str, object]:  # noqa: D102
-        return {
-            "name": self.name, "guide": self.guide, "plane_z": self.plane_z,
-            "deflection": self.deflection, "press": self.press, "standoff": self.standoff,
-            "alpha_max": self.alpha_max, "wave": self.wave, "step": self.step,
-            "roll_step": self.roll_step, "corner_s": self.corner_s, "s_min": self.s_min,
-            "s_max": self.s_max, "arc_alpha": list(self.arc_alpha), "rolls": self.rolls,
-            "unplanned_passes": self.unplanned_passes, "failures": dict(self.failures),
-        }  # fmt: skip
+    def describe(self) -> dict[str, object]:
+        """Options, and how the passes were planned (rolls, unplanned passes, failures)."""
+        return {**super().describe(), "rolls": getattr(self, "rolls", []),
+                "unplanned_passes": self.unplanned_passes,
+                "failures": dict(getattr(self, "failures", {}))}

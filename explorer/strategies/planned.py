@@ -2,8 +2,8 @@
 
 The paper casts the choice of motion as path planning: prioritise regions by a
 global goal, choose motions that create and narrow contact sets, never risk a
-catastrophic collision. This strategy keeps the guarded motions of
-:class:`explorer.strategies.scripted.ScriptedStrategy` (a probe is a straight
+catastrophic collision. This strategy runs the guarded probes of
+:mod:`explorer.strategies.probes`, as ``scripted`` does (a probe is a straight
 approach of the tilted fingertip that stops on contact, backs off and sweeps
 the faces that met the surface, with the rigid bodies kept clear of the
 object's box), and **plans which probe comes next and how the arm gets there**:
@@ -43,14 +43,18 @@ from __future__ import annotations
 
 import itertools
 import time
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from explorer.runtime.planning_view import SweeperMapView
-from explorer.runtime.strategy import Done, StrategyContext, Tick
-from explorer.strategies.scripted import ScriptedStrategy, _Segment, _Site, _Variant
+from explorer.runtime.strategy import Strategy, StrategyContext, Tick
+from explorer.strategies.layouts import face_sites, object_box, probe_variants
+from explorer.strategies.probes import ProbeExecutor
+from explorer.strategies.scripted import ScriptedOptions
+from explorer.strategies.sites import Z_AXIS, Segment, Site, Variant
 from explorer.sweeping.contact_sets import SetStatus
 from explorer.sweeping.sweeper import Sweeper
 from planners.costs import parse_cost
@@ -65,13 +69,13 @@ from sim.world import Observation
 
 #: The default objective: narrow open sets first, then explore, on short paths.
 DEFAULT_COST = "narrowing=5,frontier=1,path_length=1"
-_Z = np.array([0.0, 0.0, 1.0])
 
 
-class PlannedStrategy(ScriptedStrategy):
-    """Guarded probes chosen by a cost over the map, transfers planned by OMPL.
+@dataclass(frozen=True)
+class PlannedOptions(ScriptedOptions):
+    """Options of ``planned``: the scripted probes' and sites' (:class:`ScriptedOptions`), and more.
 
-    Args:
+    Attributes:
         cost: ``--cost`` spec, a weighted sum of registered or ``module:Class`` cost
             functions (default :data:`DEFAULT_COST`).
         planner: OMPL planner name for the transfers.
@@ -80,6 +84,9 @@ class PlannedStrategy(ScriptedStrategy):
             exactly from its seed in a fresh process (OMPL seeds once per process).
         plan_checks: iterations (termination checks) per transfer query.
         candidates: most candidate probes solved and scored per decision.
+        screen: candidates screened by the cost at their start pose per decision.
+        forbidden: a cost density [1/rad] at or above this marks a probe start the
+            cost forbids.
         follow_step: distance [m] from a localized contact to its follow-up sites.
         follow_limit: most follow-up sites waiting at once (the newest are kept).
         follow_inset: follow-up sites stay this far [m] inside the faces of the
@@ -87,53 +94,63 @@ class PlannedStrategy(ScriptedStrategy):
         max_attempts: probes at a site after which its still-open sets are closed as
             bounding surfaces.
         cost_resolution: joint step [rad] at which a motion's cost is integrated.
-        **options: the guarded motions' options (see :class:`ScriptedStrategy`).
+        idle_ticks: control ticks to wait after a decision found no feasible probe.
+        transfer_check_step: joint step [rad] at which OMPL transfers are checked
+            against the object's box (no point of the finger moves more than about a
+            millimetre between checks).
+    """
+
+    cost: str = DEFAULT_COST
+    planner: str = "rrtstar"
+    plan_time: float = 3.0
+    plan_checks: int = 15
+    candidates: int = 6
+    screen: int = 40
+    forbidden: float = 100.0
+    follow_step: float = 0.014
+    follow_limit: int = 24
+    follow_inset: float = 0.004
+    max_attempts: int = 5
+    cost_resolution: float = 0.05
+    idle_ticks: int = 240
+    transfer_check_step: float = 0.001
+
+    def validate(self) -> None:  # noqa: D102
+        super().validate()
+        self.require_positive("plan_time", "plan_checks", "candidates", "screen", "forbidden",
+                              "follow_step", "follow_limit", "max_attempts", "cost_resolution",
+                              "transfer_check_step")
+        self.require_at_least(0.0, "follow_inset", "idle_ticks")
+        PlannerOptions(planner=self.planner, time_budget=self.plan_time)  # a bad name fails here
+
+
+class PlannedStrategy(Strategy):
+    """Guarded probes chosen by a cost over the map, transfers planned by OMPL.
+
+    Options: :class:`PlannedOptions` (keywords or an instance). After an
+    episode, ``stats`` counts the decisions and how they went.
     """
 
     name: ClassVar[str] = "planned"
+    options_class: ClassVar[type[PlannedOptions]] = PlannedOptions
+    options: PlannedOptions
 
-    def __init__(
-        self,
-        cost: str | None = None,
-        planner: str = "rrtstar",
-        plan_time: float = 3.0,
-        plan_checks: int = 15,
-        candidates: int = 6,
-        follow_step: float = 0.014,
-        follow_limit: int = 24,
-        follow_inset: float = 0.004,
-        max_attempts: int = 5,
-        cost_resolution: float = 0.05,
-        **options: Any,
-    ) -> None:
-        super().__init__(**options)
-        self.cost_spec = cost or DEFAULT_COST
-        self.cost = parse_cost(self.cost_spec)
-        self.planner_name = planner
-        self.plan_time = float(plan_time)
-        self.plan_checks = int(plan_checks)
-        self.n_candidates = int(candidates)
-        self.follow_step = float(follow_step)
-        self.follow_limit = int(follow_limit)
-        self.follow_inset = float(follow_inset)
-        self.max_attempts = int(max_attempts)
-        self.cost_resolution = float(cost_resolution)
-        #: control ticks to wait after a decision found no feasible probe
-        self.idle_ticks = 240
-        #: candidates screened by the cost at their start pose per decision
-        self.screen = 40
-        #: a cost density at or above this marks a probe start the cost forbids
-        self.forbidden = 100.0
-        #: joint step [rad] at which OMPL transfers are checked against the object's box
-        self.clear_step = 0.001
+    def __init__(self, options: PlannedOptions | None = None, /, **values: Any) -> None:
+        super().__init__(options, **values)
+        self.cost = parse_cost(self.options.cost)
         self.validity = ValidityOptions()
-        PlannerOptions(planner=planner, time_budget=self.plan_time)  # fail early on bad names
         self.planning_times: list[float] = []
+        self.stats: dict[str, int] = {}
         self._planner: JointSpacePlanner | None = None
 
     # ------------------------------------------------------------------ set-up
     def reset(self, ctx: StrategyContext, obs: Observation) -> None:  # noqa: D102
-        super().reset(ctx, obs)
+        o = self.options
+        self._ctx = ctx
+        self._lo, self._hi = object_box(ctx, o.target_margin)
+        self.probes = ProbeExecutor(o)
+        self.probes.reset(ctx, obs, self._lo, self._hi)
+        self._sites_list = face_sites(self._lo, self._hi, o)
         if self._planner is None or self._planner.kinematics is not ctx.kinematics:
             self._planner = JointSpacePlanner(ctx.kinematics)
         self._seed = int(ctx.rng.integers(1, 2**31 - 1))
@@ -147,12 +164,12 @@ class PlannedStrategy(ScriptedStrategy):
         self._sweeper: Sweeper | None = None
         self._view: SweeperMapView | None = None
         self._prior = [i for i in range(len(self._sites_list))]
-        self._followups: list[_Site] = []
+        self._followups: list[Site] = []
         self._seen_sets: set[int] = set()
         self._visited: list[NDArray[np.float64]] = []
-        self._variants_left: list[tuple[_Site, _Variant]] = []
+        self._variants_left: list[tuple[Site, Variant]] = []
         self._stale: dict[int, tuple[int, int]] = {}  # open set -> (size, decisions unchanged)
-        self._last_touched = False
+        self._contacts_seen = 0  # the executor's approach contacts at the last decision
         self._t_now = 0.0
         self._idle = 0
         self.planning_times = []
@@ -161,13 +178,13 @@ class PlannedStrategy(ScriptedStrategy):
                       "bounding": 0}  # fmt: skip
 
     # ------------------------------------------------------------------ the loop
-    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | Done | None:  # noqa: D102
+    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | None:  # noqa: D102
         if self._view is None:
             self._sweeper = sweeper
             self._view = SweeperMapView(sweeper)
         self._t_now = float(tick.obs.t)
         self._collect_followups(sweeper)
-        return super().next_command(tick, sweeper)
+        return self.probes.next_command(tick, self._next_probe)
 
     def _collect_followups(self, sweeper: Sweeper) -> None:
         """Follow-up sites around every contact set localized since the last call."""
@@ -183,16 +200,16 @@ class PlannedStrategy(ScriptedStrategy):
             self._visited.append(c)
             for site in self._sites_around(c, np.asarray(n, dtype=np.float64)):
                 self._followups.append(site)
-        if len(self._followups) > self.follow_limit:
-            self._followups = self._followups[-self.follow_limit:]
+        if len(self._followups) > self.options.follow_limit:
+            self._followups = self._followups[-self.options.follow_limit:]
 
-    def _sites_around(self, c: NDArray[np.float64], n: NDArray[np.float64]) -> list[_Site]:
+    def _sites_around(self, c: NDArray[np.float64], n: NDArray[np.float64]) -> list[Site]:
         """Sites ``follow_step`` from contact ``c`` along the tangent plane of normal ``n``."""
-        step = self.follow_step
+        step = self.options.follow_step
         if n[2] > 0.7:  # a face looking up: probe it from above, as the top sites
             tangents = [np.array([1.0, 0, 0]), np.array([-1.0, 0, 0]),
                         np.array([0, 1.0, 0]), np.array([0, -1.0, 0])]  # fmt: skip
-            d, top = -_Z, True
+            d, top = -Z_AXIS, True
         else:
             h = n.copy()
             h[2] = 0.0
@@ -200,11 +217,11 @@ class PlannedStrategy(ScriptedStrategy):
                 return []  # looking down: nothing the tilted finger can approach
             h /= np.linalg.norm(h)
             side = np.array([-h[1], h[0], 0.0])
-            tangents = [side, -side, _Z, -_Z]
+            tangents = [side, -side, Z_AXIS, -Z_AXIS]
             d, top = -h, False
         out = []
         face_axis = int(np.argmax(np.abs(n)))
-        inset = self.follow_inset
+        inset = self.options.follow_inset
         for t in tangents:
             p = c + step * t
             along = [a for a in range(3) if a != face_axis]
@@ -214,11 +231,11 @@ class PlannedStrategy(ScriptedStrategy):
                 continue  # too near the table for the tilted tip
             if any(np.linalg.norm(p - v) < 0.6 * step for v in self._visited):
                 continue
-            out.append(_Site(p, d, top))
+            out.append(Site(p, d, top))
         return out
 
     # ------------------------------------------------------------------ decisions
-    def _next_probe(self) -> list[_Segment] | None:
+    def _next_probe(self) -> list[Segment] | None:
         """Solve a few candidate probes, score them with the cost, run the cheapest."""
         if self._idle > 0:  # nothing was feasible a moment ago: wait before asking again
             self._idle -= 1
@@ -226,48 +243,49 @@ class PlannedStrategy(ScriptedStrategy):
         t0 = time.perf_counter()
         self.stats["decisions"] += 1
         self._close_stuck_sets()
-        pool: list[tuple[str, _Site, _Variant, int | None]] = []
-        if self._last_touched:
+        pool: list[tuple[str, Site, Variant, int | None]] = []
+        if self.probes.approach_contacts > self._contacts_seen:
             pool += [("variant", s, v, None) for s, v in self._variants_left]
-        pool += [("followup", s, _Variant(0.0, 0.0), None) for s in reversed(self._followups)]
-        pool += [("prior", self._sites_list[i], _Variant(0.0, 0.0), i) for i in self._prior]
+        pool += [("followup", s, Variant(0.0, 0.0), None) for s in reversed(self._followups)]
+        pool += [("prior", self._sites_list[i], Variant(0.0, 0.0), i) for i in self._prior]
         context = self._cost_context()
         pool, starts = self._preselect(context, pool)
-        solved: list[tuple[str, _Site, _Variant, int | None, list[_Segment], Any]] = []
+        solved: list[tuple[str, Site, Variant, int | None, list[Segment], Any]] = []
         for entry in pool:
-            if len(solved) >= self.n_candidates:
+            if len(solved) >= self.options.candidates:
                 break
             kind, site, var, idx = entry
             screened = id(entry) in starts
             q_start = starts.get(id(entry))
             # a screened probe without a start configuration cannot be solved
-            plan = None if screened and q_start is None else self._plan_probe(site, var, q_start)
+            plan = (None if screened and q_start is None
+                    else self.probes.plan_probe(site, var, q_start))
             if plan is None:
                 self._drop(kind, site, var, idx)
                 continue
-            solved.append((kind, site, var, idx, plan, self._probe_frame))
+            solved.append((kind, site, var, idx, plan, self.probes.probe_frame))
         if not solved:
             self.stats["no_candidate"] += 1
             self.planning_times.append(time.perf_counter() - t0)
-            self._idle = self.idle_ticks
+            self._idle = self.options.idle_ticks
             return None
         scores = [self._score(context, c[4]) for c in solved]
         kind, site, var, idx, plan, frame = solved[int(np.argmin(scores))]
-        self._probe_frame = frame  # the chosen probe's frame (solving others overwrote it)
+        self.probes.probe_frame = frame  # the chosen probe's frame (solving others overwrote it)
         self._drop(kind, site, var, idx)
         if kind != "variant":
-            self._variants_left = [(site, v) for v in self._variants()[1:]]
-        self._last_touched = False
+            variants = probe_variants(self.options.roll, self.options.side)
+            self._variants_left = [(site, v) for v in variants[1:]]
+        self._contacts_seen = self.probes.approach_contacts
         self.stats[kind + ("s" if kind != "prior" else "")] += 1
         plan = self._ompl_transfer(context, plan)
         self.stats["paths"] += 1
-        self._probes_run += 1
         self.planning_times.append(time.perf_counter() - t0)
         return plan
 
     def _preselect(self, context: CostContext | None,
-                   pool: list[tuple[str, _Site, _Variant, int | None]]
-                   ) -> tuple[list[tuple[str, _Site, _Variant, int | None]],
+                   pool: list[tuple[str, Site, Variant, int | None]]
+                   ) -> tuple[list[tuple[str, Site, Variant, int | None]],
                               dict[int, NDArray[np.float64] | None]]:
         """Put last the candidates whose start the cost forbids (density >= ``forbidden``).
 
@@ -281,15 +299,14 @@ class PlannedStrategy(ScriptedStrategy):
         """
         if context is None or not pool:
             return pool, {}
-        head, tail = pool[: self.screen], pool[self.screen:]
-        kin = self._ctx.kinematics  # type: ignore[union-attr]
+        head, tail = pool[: self.options.screen], pool[self.options.screen:]
+        kin = self._ctx.kinematics
         starts: dict[int, NDArray[np.float64] | None] = {}
         for entry in head:
             _, site, var, _ = entry
-            line = self._probe_line(site, var)
-            ik = None if line is None else kin.ik(
-                self._ctx.finger.DISTAL, line[0], self._q_ref)  # type: ignore[union-attr]
-            starts[id(entry)] = ik.q if ik is not None and ik.success else None
+            start, _end = self.probes.probe_line(site, var)
+            ik = kin.ik(self._ctx.finger.DISTAL, start, self.probes.q_ref)
+            starts[id(entry)] = ik.q if ik.success else None
         density = np.full(len(head), np.inf)
         found = [(i, q) for i, e in enumerate(head) if (q := starts[id(e)]) is not None]
         if found:
@@ -297,12 +314,12 @@ class PlannedStrategy(ScriptedStrategy):
             where = [i for i, _ in found]
             qs = np.asarray([q for _, q in found])
             density[where] = self.cost.checked_density(StateBatch(qs, context))
-        ok = density < self.forbidden
+        ok = density < self.options.forbidden
         order = [c for c, k in zip(head, ok, strict=True) if k] + [
             c for c, k in zip(head, ok, strict=True) if not k] + tail
         return order, starts
 
-    def _drop(self, kind: str, site: _Site, var: _Variant, idx: int | None) -> None:
+    def _drop(self, kind: str, site: Site, var: Variant, idx: int | None) -> None:
         if kind == "prior" and idx is not None and idx in self._prior:
             self._prior.remove(idx)
         elif kind == "followup":  # by identity: sites hold arrays
@@ -311,11 +328,6 @@ class PlannedStrategy(ScriptedStrategy):
             self._variants_left = [
                 (s, v) for s, v in self._variants_left if not (s is site and v == var)
             ]
-
-    def _on_contact(self, seg: _Segment, q: NDArray, obs: Observation) -> JointPath:
-        if seg.kind == "approach":
-            self._last_touched = True
-        return super()._on_contact(seg, q, obs)
 
     def _close_stuck_sets(self) -> None:
         """Close as bounding surfaces the open sets no probe has narrowed for a while.
@@ -331,7 +343,7 @@ class PlannedStrategy(ScriptedStrategy):
             size, count = self._stale.get(s.id, (-1, 0))
             count = count + 1 if size == s.size else 0
             self._stale[s.id] = (s.size, count)
-            if count >= self.max_attempts:
+            if count >= self.options.max_attempts:
                 sw.close_bounding(s.id, self._t_now)
                 self.stats["bounding"] += 1
 
@@ -342,16 +354,16 @@ class PlannedStrategy(ScriptedStrategy):
         snap = MapSnapshot.of(self._view)
         return CostContext.of(self._planner.checker(snap, self.validity))
 
-    def _score(self, context: CostContext | None, plan: list[_Segment]) -> float:
+    def _score(self, context: CostContext | None, plan: list[Segment]) -> float:
         """The cost plug-in integrated along the whole motion of a probe."""
         if context is None:
             return 0.0
-        path = np.concatenate([self._q_ref[None, :], *(s.waypoints for s in plan)])
+        path = np.concatenate([self.probes.q_ref[None, :], *(s.waypoints for s in plan)])
         self.cost.bind(context)
-        return float(path_cost(self.cost, context, path, self.cost_resolution))
+        return float(path_cost(self.cost, context, path, self.options.cost_resolution))
 
-    def _ompl_transfer(self, context: CostContext | None, plan: list[_Segment]
-                       ) -> list[_Segment]:
+    def _ompl_transfer(self, context: CostContext | None, plan: list[Segment]
+                       ) -> list[Segment]:
         """Replace the Cartesian transfer with an OMPL path when one is found and clear."""
         planner = self._planner
         if context is None or planner is None or len(plan) < 2:
@@ -359,10 +371,10 @@ class PlannedStrategy(ScriptedStrategy):
         q_goal = plan[-1].waypoints[0]
         try:
             result = planner.plan(
-                context.snapshot, self._q_ref, q_goal[None, :], self.cost,
-                PlannerOptions(planner=self.planner_name, time_budget=self.plan_time,
+                context.snapshot, self.probes.q_ref, q_goal[None, :], self.cost,
+                PlannerOptions(planner=self.options.planner, time_budget=self.options.plan_time,
                                seed=self._seed, validity=self.validity,
-                               max_checks=self.plan_checks))  # fmt: skip
+                               max_checks=self.options.plan_checks))  # fmt: skip
         except PlannersError:
             self.stats["ompl_failed"] += 1
             return plan
@@ -370,7 +382,7 @@ class PlannedStrategy(ScriptedStrategy):
             self.stats["ompl_failed"] += 1
             return plan
         self.stats["ompl_paths"] += 1
-        return [_Segment(result.path[1:], self._v_fast, False), plan[-1]]
+        return [Segment(result.path[1:], self.probes.v_fast, False), plan[-1]]
 
     def _path_clear(self, path: NDArray[np.float64]) -> bool:
         """Every joint-space piece of ``path`` passes the transfer clearance checks.
@@ -379,15 +391,9 @@ class PlannedStrategy(ScriptedStrategy):
         point of the finger moves more than about a millimetre between checks (OMPL
         paths may pass close by the object's box).
         """
-        return all(self._joint_line_ok(a, b, self.clear_step) for a, b in itertools.pairwise(path))
+        step = self.options.transfer_check_step
+        return all(self.probes.joint_line_ok(a, b, step) for a, b in itertools.pairwise(path))
 
-    def describe(self) -> dict[str, object]:  # noqa: D102
-        d = super().describe()
-        d.update({
-            "name": self.name, "cost": self.cost.describe(), "planner": self.planner_name,
-            "plan_time": self.plan_time, "plan_checks": self.plan_checks,
-            "candidates": self.n_candidates,
-            "follow_step": self.follow_step, "max_attempts": self.max_attempts,
-            "stats": dict(getattr(self, "stats", {})),
-        })  # fmt: skip
-        return d
+    def describe(self) -> dict[str, object]:
+        """Options, the cost as parsed, and ``stats`` (how the decisions went)."""
+        return {**super().describe(), "cost": self.cost.describe(), "stats": dict(self.stats)}

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 
+from explorer.runtime.options import Options
 from explorer.runtime.strategy import Strategy, StrategyContext, Tick
 from explorer.sweeping.sweeper import Sweeper
 from robots.finger import FingerSpec
@@ -14,25 +16,37 @@ from sim.control import JointPath
 from sim.world import Observation
 
 
+@dataclass(frozen=True)
+class RandomOptions(Options):
+    """Options of ``random``.
+
+    Attributes:
+        tilt: largest angle [rad] of the finger axis from straight down.
+        max_velocity: joint speed limit [rad/s] (default: the context's).
+    """
+
+    tilt: float = 1.0
+    max_velocity: float | None = None
+
+    def validate(self) -> None:  # noqa: D102
+        self.require_at_least(0.0, "tilt")
+        self.require_positive("max_velocity", optional=True)
+
+
 class RandomStrategy(Strategy):
     """Move the distal link to random poses in the target volume, one after another.
 
     Each goal is a uniformly random point of the target volume with a random
     orientation whose finger axis points downwards within ``tilt`` [rad] of
     vertical; it is reached by a straight joint-space path at the context's
-    speed limit. Goals the IK cannot reach are redrawn.
-
-    Args:
-        tilt: largest angle [rad] of the finger axis from straight down.
-        max_velocity: joint speed limit [rad/s] (default: the context's).
+    speed limit, unguarded. Goals the IK cannot reach are redrawn. Options:
+    :class:`RandomOptions`.
     """
 
     name: ClassVar[str] = "random"
-
-    def __init__(self, tilt: float = 1.0, max_velocity: float | None = None) -> None:
-        self.tilt = float(tilt)
-        self.max_velocity = max_velocity
-        self._ctx: StrategyContext | None = None
+    options_class: ClassVar[type[RandomOptions]] = RandomOptions
+    options: RandomOptions
+    _ctx: StrategyContext | None = None
 
     def reset(self, ctx: StrategyContext, obs: Observation) -> None:  # noqa: D102
         self._ctx = ctx
@@ -46,7 +60,7 @@ class RandomStrategy(Strategy):
             p = ctx.rng.uniform(ctx.target_lo, ctx.target_hi)
             while True:
                 R = random_rotation(ctx.rng)
-                if R[2, 2] <= -np.cos(self.tilt):  # link z axis (finger axis) points down
+                if R[2, 2] <= -np.cos(self.options.tilt):  # link z axis (finger axis) points down
                     break
             ik = ctx.kinematics.ik(FingerSpec.DISTAL, make_pose(R, p), self._q)
             if ik.success:
@@ -64,7 +78,5 @@ class RandomStrategy(Strategy):
             return None
         ctx = self._ctx
         assert ctx is not None
-        return JointPath(q[None, :], max_velocity=self.max_velocity or ctx.max_joint_velocity)
-
-    def describe(self) -> dict[str, object]:  # noqa: D102
-        return {"name": self.name, "tilt": self.tilt}
+        v = self.options.max_velocity or ctx.max_joint_velocity
+        return JointPath(q[None, :], max_velocity=v)

@@ -1,4 +1,4 @@
-"""Cost functions by name: built-ins, ``module:Class`` paths and installed entry points.
+"""Cost functions by name (:data:`COSTS`): built-ins, ``module:Class`` paths and entry points.
 
 Installed packages add cost functions through the entry-point group
 :data:`ENTRY_POINT_GROUP`, e.g. in their ``pyproject.toml``::
@@ -9,9 +9,6 @@ Installed packages add cost functions through the entry-point group
 
 from __future__ import annotations
 
-import importlib
-from importlib.metadata import entry_points
-
 from planners.costs.base import CostFunction
 from planners.costs.clearance import Clearance
 from planners.costs.frontier import Frontier
@@ -19,48 +16,39 @@ from planners.costs.narrowing import Narrowing
 from planners.costs.path_length import PathLength
 from planners.costs.weighted import WeightedSum
 from planners.exceptions import CostSpecError, UnknownCostError
+from planners.plugins import Registry
 
 ENTRY_POINT_GROUP = "space_sweeping.costs"
 
-_BUILTIN: dict[str, type[CostFunction]] = {
-    c.name: c for c in (Clearance, Frontier, Narrowing, PathLength)
-}
+
+def _cost_class(name: str, obj: object) -> type[CostFunction]:
+    if not (isinstance(obj, type) and issubclass(obj, CostFunction)):
+        raise TypeError(f"{obj!r} is not a CostFunction subclass")
+    return obj
 
 
-def _entry_points() -> dict[str, object]:
-    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+#: Every cost function by name; ``--cost`` terms are looked up here.
+COSTS: Registry[type[CostFunction]] = Registry(
+    "cost function",
+    ENTRY_POINT_GROUP,
+    UnknownCostError,
+    _cost_class,
+    builtins={c.name: c for c in (Clearance, Frontier, Narrowing, PathLength)},
+)
 
 
 def available_costs() -> list[str]:
     """Names of every registered cost function (built-ins and entry points), sorted."""
-    return sorted({*_BUILTIN, *_entry_points()})
+    return COSTS.names()
 
 
 def cost_class(name: str) -> type[CostFunction]:
-    """The class registered as ``name``, or named by a ``module:Class`` path.
+    """The class registered as ``name``, named by a ``module:Class`` path, or an entry point.
 
     Raises:
         UnknownCostError: nothing of that name (the message lists what is available).
     """
-    if name in _BUILTIN:
-        return _BUILTIN[name]
-    eps = _entry_points()
-    if name in eps:
-        cls = eps[name].load()  # type: ignore[attr-defined]
-    elif ":" in name:
-        module, _, attr = name.partition(":")
-        try:
-            cls = getattr(importlib.import_module(module), attr)
-        except (ImportError, AttributeError) as exc:
-            raise UnknownCostError(name, available_costs(),
-                                   f"cannot import {name}: {exc}") from exc
-    else:
-        raise UnknownCostError(name, available_costs(),
-                               "or give module:Class, or install a package with a "
-                               f"{ENTRY_POINT_GROUP!r} entry point")
-    if not (isinstance(cls, type) and issubclass(cls, CostFunction)):
-        raise UnknownCostError(name, available_costs(), f"{cls!r} is not a CostFunction")
-    return cls
+    return COSTS.load(name)
 
 
 def make_cost(name: str) -> CostFunction:

@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from planners.algorithms import ALGORITHMS, available_planners
+from planners.algorithms import PLANNERS, available_planners
 from planners.costs import parse_cost
 from planners.exceptions import NoValidGoalError, UnknownPlannerError
 from planners.planner import PlannerOptions
@@ -30,7 +30,7 @@ def test_every_planner_returns_a_valid_path(planner, scene, checker, start, goal
     assert r.planning_time <= BUDGET + 0.5
 
 
-@pytest.mark.parametrize("name", [n for n, a in ALGORITHMS.items() if a.optimizing])
+@pytest.mark.parametrize("name", [s.name for s in PLANNERS.registered() if s.load().optimizing])
 def test_optimizing_planners_no_worse_than_feasibility(planner, scene, start, goals, name):
     costs = {}
     for p in ("rrtconnect", name):

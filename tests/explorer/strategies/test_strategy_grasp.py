@@ -26,6 +26,7 @@ from explorer.runtime.episode import EpisodeRuntime
 from explorer.strategies import make_strategy
 from explorer.strategies.grasp_prep import GraspPrepStrategy, cover
 from explorer.strategies.motions import distal_pose
+from explorer.strategies.sites import Variant
 from robots.finger import FingerSpec
 from tests.explorer.grasping.test_grasps import independent_check
 
@@ -63,9 +64,9 @@ def test_sites_straddle_the_narrow_side_and_lines_stay_outside_the_box(size, axi
     with EpisodeRuntime(cfg) as rt:
         st.reset(rt.context, rt.first)
         assert st.closing_axis() == axis
-        lo, hi = st._lo, st._hi
-        probes = [s for s in st._sites_list if s.end is None]
-        lines = [s for s in st._sites_list if s.end is not None]
+        lo, hi = st.probes.lo, st.probes.hi
+        probes = [s for s in st.sites() if s.end is None]
+        lines = [s for s in st.sites() if s.end is not None]
         assert probes and lines
         for s in probes:  # on one of the two faces across the narrow side, heading in
             assert min(abs(s.p[axis] - lo[axis]), abs(s.p[axis] - hi[axis])) < 1e-12
@@ -74,12 +75,12 @@ def test_sites_straddle_the_narrow_side_and_lines_stay_outside_the_box(size, axi
         assert {np.sign(s.d[axis]) for s in probes} == {-1.0, 1.0}
         kin = rt.context.kinematics
         for s in lines:  # the straight-down finger never enters the object's box
-            T0, T1 = st._probe_line(s, st._variants()[0])
+            T0, T1 = st.probes.probe_line(s, Variant(0.0, 0.0))
             for T in (T0, T1):
-                ik = kin.ik(FingerSpec.DISTAL, T, st._q_ref)
+                ik = kin.ik(FingerSpec.DISTAL, T, st.probes.q_ref)
                 assert ik.success
                 assert np.allclose(distal_pose(kin, ik.q)[:3, 2], [0.0, 0.0, -1.0], atol=1e-3)
-                assert st._clear.distal_clear(T, 0.0005)
+                assert st.probes.clear.distal_clear(T, 0.0005)
 
 
 @pytest.mark.slow
@@ -128,7 +129,8 @@ def test_scripted_faces_option_picks_the_faces_and_their_order() -> None:
     st = make_strategy("scripted", faces=("+y", "-y"))
     with EpisodeRuntime(cfg) as rt:
         st.reset(rt.context, rt.first)
-        normals = [tuple(np.round(-s.d, 6)) for s in st._sites_list]
+        first = {i: s for i, s, _ in reversed(st.sequence.entries)}  # each site's first entry
+        normals = [tuple(np.round(-first[i].d, 6)) for i in sorted(first)]
     half = len(normals) // 2
     assert normals[:half] == [(0.0, 1.0, 0.0)] * half
     assert normals[half:] == [(0.0, -1.0, 0.0)] * half

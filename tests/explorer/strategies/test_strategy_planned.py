@@ -22,6 +22,7 @@ from explorer.evaluation.episodes import EpisodeResult, run_episode
 from explorer.runtime.config import EpisodeConfig
 from explorer.strategies import make_strategy
 from explorer.strategies.planned import DEFAULT_COST, PlannedStrategy
+from explorer.strategies.sites import Variant
 from planners.exceptions import UnknownPlannerError
 from robots.finger import FingerSpec
 from robots.kinematics import FingerArmKinematics
@@ -72,11 +73,11 @@ def test_follow_up_sites_lie_on_the_tangent_plane_and_face_the_surface() -> None
     for site in sites:
         assert np.allclose(site.d, [-1.0, 0.0, 0.0]) and not site.top
         assert abs(site.p[0] - c[0]) < 1e-12  # on the tangent plane
-        assert np.linalg.norm(site.p - c) == pytest.approx(s.follow_step)
+        assert np.linalg.norm(site.p - c) == pytest.approx(s.options.follow_step)
     top = s._sites_around(np.array([0.5, 0.0, 0.08]), np.array([0.0, 0.0, 1.0]))
     assert len(top) == 4 and all(t.top and np.allclose(t.d, [0, 0, -1]) for t in top)
     assert s._sites_around(c, np.array([0.0, 0.0, -1.0])) == []  # facing down: unreachable
-    s._visited.append(c + s.follow_step * np.array([0.0, 1.0, 0.0]))
+    s._visited.append(c + s.options.follow_step * np.array([0.0, 1.0, 0.0]))
     assert len(s._sites_around(c, np.array([1.0, 0.0, 0.0]))) == 3  # a visited one is skipped
 
 
@@ -91,8 +92,8 @@ def test_the_cost_plug_in_ranks_the_probes() -> None:
     vmap = VoxelMap.from_bounds(s._ctx.target_lo, s._ctx.target_hi, 0.002)
     sw = Sweeper(vmap, dict(s._ctx.finger.shapes), list(s._ctx.finger.SENSING_LINKS))
     s._view, s._sweeper = SweeperMapView(sw), sw
-    plans = [p for p in (s._plan_probe(s._sites_list[i], s._variants()[0])
-                         for i in range(len(s._sites_list))) if p is not None]
+    plans = [p for p in (s.probes.plan_probe(site, Variant(0.0, 0.0)) for site in s._sites_list)
+             if p is not None]
     assert len(plans) >= 2
     ctx = s._cost_context()
     base = [s._score(ctx, p) for p in plans]
@@ -102,7 +103,7 @@ def test_the_cost_plug_in_ranks_the_probes() -> None:
     from planners.costs.base import StateBatch
 
     def lowest(p):  # over the motion the score integrates, densely
-        q = np.concatenate([s._q_ref[None, :], *(w.waypoints for w in p)])
+        q = np.concatenate([s.probes.q_ref[None, :], *(w.waypoints for w in p)])
         dense = [a + (b - a) * t for a, b in itertools.pairwise(q)
                  for t in np.linspace(0.0, 1.0, 1 + int(np.ceil(np.abs(b - a).max() / 0.01)))]
         return float(StateBatch(np.asarray(dense), ctx).distal_points[..., 2].min())

@@ -131,29 +131,31 @@ def test_deterministic() -> None:
 
 def test_face_lines_follow_each_side_site_and_stay_outside_the_box() -> None:
     from explorer.runtime.episode import EpisodeRuntime
-    from explorer.strategies.scripted import _Variant
+    from explorer.strategies.sites import Variant
 
     cfg = EpisodeConfig(object=OBJECTS["box"], strategy="scripted", budget=1.0)
     st = make_strategy("scripted")
     assert isinstance(st, ScriptedStrategy)
+    gap = st.options.face_gap
     with EpisodeRuntime(cfg) as rt:
         st.reset(rt.context, rt.first)
         by_site: dict[int, list] = {}
-        for i, v in st._probes:
-            by_site.setdefault(i, []).append(v)
-        for i, variants in by_site.items():
-            site = st._sites_list[i]
-            lines = [v.clear for v in variants if v.clear is not None]
+        for i, site, _ in st.sequence.entries:
+            by_site.setdefault(i, []).append(site)
+        for sites in by_site.values():
+            site = sites[0]
+            lines = [s for s in sites if s.end is not None]
             if site.top:
                 assert lines == []
                 continue
-            assert lines == list(st.face_lines)
-            assert all(v.clear is None for v in variants[: -len(lines)])  # probes first
-            for off in lines:
-                line = st._face_line(site, off)
+            along = np.cross(site.d, [0.0, 0.0, 1.0])
+            offsets = [float((line.p - site.p) @ along) for line in lines]
+            assert offsets == pytest.approx(list(st.options.face_lines))
+            assert all(s.end is None for s in sites[: -len(lines)])  # probes first
+            for line in lines:
                 assert line.end is not None and line.end[2] < site.p[2] < line.p[2]
-                T0, T1 = st._probe_line(line, _Variant(0.0, 0.0))
+                T0, T1 = st.probes.probe_line(line, Variant(0.0, 0.0))
                 for T in (T0, T1):
                     assert np.allclose(T[:3, 2], [0.0, 0.0, -1.0])
-                    assert st._clear.distal_clear(T, 0.5 * st.face_gap)
-                assert not st._clear.distal_clear(T1, 2.0 * st.face_gap)  # just off the face
+                    assert st.probes.clear.distal_clear(T, 0.5 * gap)
+                assert not st.probes.clear.distal_clear(T1, 2.0 * gap)  # just off the face

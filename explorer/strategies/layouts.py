@@ -1,0 +1,193 @@
+"""Site layouts on the object's box, and the fixed order in which a script probes them.
+
+The object is known only through the target volume (its bounding box grown by
+``target_margin``, cut at the table top): :func:`object_box` shrinks it back to
+a box that holds the object. :func:`face_sites` lays **sites** out on that box's
+top and sides, each approached along the face's inward normal;
+:func:`probe_variants` are the finger poses a site is probed in (straight, rolled
+both ways, shifted both ways: the paper's rolling and side-to-side sweep);
+:func:`face_line` is a **clearing line** beside a side site. :class:`ProbeSequence`
+runs (site, variant) pairs in order, leaving a site whose first probe touched
+nothing. The grasp strategy lays out its own sites (:mod:`explorer.strategies.grasp_prep`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from explorer.runtime.options import Options
+from explorer.runtime.strategy import StrategyContext
+from explorer.strategies.probes import ProbeExecutor
+from explorer.strategies.sites import Z_AXIS, Segment, Site, Variant
+from robots.finger import FingerSpec
+
+#: Faces of the object's box: name -> (world axis, sign of the outward normal).
+FACES: dict[str, tuple[int, float]] = {
+    "top": (2, 1.0), "-x": (0, -1.0), "+x": (0, 1.0), "-y": (1, -1.0), "+y": (1, 1.0),
+}
+
+
+@dataclass(frozen=True)
+class FaceLayoutOptions(Options):
+    """Where on the object's box the sites go.
+
+    Attributes:
+        target_margin: how much [m] the target volume was grown around the object.
+        top_grid: number of top sites along x and y.
+        side_columns: number of side sites across each side face.
+        side_levels: heights of side sites, as fractions [-] of the box height
+            from the top (clipped to what the clearance allows).
+        faces: the box's faces to visit, in order: ``top``, ``-x``, ``+x``,
+            ``-y``, ``+y`` (world axes). For a map meant for a parallel-jaw
+            grasp, opposite sides first (``("-y", "+y", "top")``).
+        face_lines: after a side site's probes (if its first touched), clearing
+            lines with the finger straight down, ``face_gap`` [m] off the face,
+            from above the target volume to ``face_below`` [m] under the site's
+            height (as the table and the rigid bodies allow), at these offsets
+            [m] along the face: they sweep the wedge between the face and the
+            tilted finger's leading face, where a side contact's far candidates
+            lie. Outside the object's box, so safe by construction. ``()``
+            disables them.
+        face_gap, face_below: see ``face_lines`` [m].
+    """
+
+    target_margin: float = 0.04
+    top_grid: tuple[int, int] = (3, 2)
+    side_columns: int = 3
+    side_levels: tuple[float, ...] = (0.25, 0.6)
+    faces: tuple[str, ...] = ("top", "-x", "+y", "+x", "-y")
+    face_lines: tuple[float, ...] = (-0.005, 0.005)
+    face_gap: float = 0.001
+    face_below: float = 0.02
+
+    def validate(self) -> None:  # noqa: D102
+        unknown = sorted(set(self.faces) - set(FACES))
+        if unknown or not self.faces or len(set(self.faces)) != len(self.faces):
+            raise self._fail("faces", f"distinct names among {', '.join(FACES)}")
+        self.require_at_least(0.0, "target_margin", "face_gap", "face_below")
+        self.require_at_least(1, "top_grid", "side_columns")
+        self.require_finite("side_levels", "face_lines")
+
+
+def object_box(ctx: StrategyContext, target_margin: float
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The box [m] (lo, hi) that holds the object: the target volume shrunk by its margin."""
+    lo = np.asarray(ctx.target_lo, dtype=np.float64) + target_margin
+    hi = np.asarray(ctx.target_hi, dtype=np.float64) - target_margin
+    lo[2] = max(float(ctx.target_lo[2]), ctx.table_z)
+    return lo, hi
+
+
+def fractions(n: int) -> list[float]:
+    """``n`` evenly spread fractions of a face, inset from its edges."""
+    if n <= 1:
+        return [0.5]
+    return list(np.linspace(0.15, 0.85, n))
+
+
+def face_sites(lo: NDArray[np.float64], hi: NDArray[np.float64],
+               options: FaceLayoutOptions) -> list[Site]:
+    """Sites on the faces of the box ``lo``..``hi`` [m], face by face in ``options.faces``."""
+    c = 0.5 * (lo + hi)
+    sites: list[Site] = []
+    nx, ny = options.top_grid
+    height = hi[2] - lo[2]
+    for face in options.faces:
+        if face == "top":
+            for fx in fractions(nx):
+                for fy in fractions(ny):
+                    p = np.array(
+                        [lo[0] + fx * (hi[0] - lo[0]), lo[1] + fy * (hi[1] - lo[1]), hi[2]]
+                    )
+                    sites.append(Site(p, -Z_AXIS, True))
+            continue
+        axis, sign = FACES[face]
+        n = np.zeros(3)
+        n[axis] = sign
+        other = 1 - axis
+        for level in options.side_levels:
+            for f in fractions(options.side_columns):
+                p = c.copy()
+                p[axis] = hi[axis] if sign > 0 else lo[axis]
+                p[other] = lo[other] + f * (hi[other] - lo[other])
+                p[2] = hi[2] - level * height
+                sites.append(Site(p, -n, False))
+    return sites
+
+
+def probe_variants(roll: float, side: float) -> list[Variant]:
+    """Straight, rolled by ``+-roll`` [rad], shifted by ``+-side`` [m], in that order."""
+    return [Variant(0.0, 0.0), Variant(roll, 0.0), Variant(-roll, 0.0),
+            Variant(0.0, side), Variant(0.0, -side)]  # fmt: skip
+
+
+def finger_section(spec: FingerSpec) -> float:
+    """Width [m] of the distal link's (square) section, the width a clearing line sweeps."""
+    lo, hi = spec.distal.local_bounds()
+    return float(min(hi[0] - lo[0], hi[1] - lo[1]))
+
+
+def face_line(site: Site, offset: float, ctx: StrategyContext,
+              options: FaceLayoutOptions) -> Site:
+    """The clearing line ``offset`` [m] along a side site's face, just off the face."""
+    half = 0.5 * finger_section(ctx.finger)
+    e = np.cross(site.d, Z_AXIS)
+    e /= np.linalg.norm(e)
+    base = site.p - (options.face_gap + half) * site.d + offset * e
+    p0, p1 = base.copy(), base.copy()
+    p0[2] = float(ctx.target_hi[2]) + 0.005
+    # down past the site: a tilted tip face reaches ~15 mm below its leading edge
+    p1[2] = float(site.p[2]) - options.face_below
+    return Site(p0, -Z_AXIS, False, p1)
+
+
+class ProbeSequence:
+    """(site, variant) pairs run in a fixed order, skipping a site that touched nothing.
+
+    A site whose first probe touched nothing is left at once (there is nothing to
+    roll on).
+
+    Args:
+        sites: the sites, in order.
+        variants: the finger poses every site (not a clearing line) is probed in.
+        lines: clearing lines run after a side site's variants (default: none).
+    """
+
+    def __init__(self, sites: Sequence[Site], variants: Sequence[Variant],
+                 lines: Callable[[Site], list[Site]] | None = None) -> None:
+        self.entries: list[tuple[int, Site, Variant]] = []
+        for i, site in enumerate(sites):
+            if site.end is not None:
+                self.entries.append((i, site, Variant(0.0, 0.0)))
+                continue
+            self.entries += [(i, site, v) for v in variants]
+            if not site.top and lines is not None:
+                self.entries += [(i, line, Variant(0.0, 0.0)) for line in lines(site)]
+        self.started = 0
+        self._site_now = -1
+        self._site_ran = False
+
+    @property
+    def exhausted(self) -> bool:
+        """Every pair has been started or skipped."""
+        return self.started >= len(self.entries)
+
+    def next_probe(self, probes: ProbeExecutor) -> list[Segment] | None:
+        """The next pair's probe planned by ``probes``, or None when none is left."""
+        while self.started < len(self.entries):
+            i, site, var = self.entries[self.started]
+            self.started += 1
+            if i != self._site_now:
+                self._site_now, self._site_ran = i, False
+                probes.touched = False
+            elif self._site_ran and not probes.touched:
+                continue  # the site's first probe touched nothing: nothing to roll on
+            plan = probes.plan_probe(site, var)
+            if plan is not None:
+                self._site_ran = True
+                return plan
+        return None

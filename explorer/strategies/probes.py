@@ -1,0 +1,412 @@
+"""Guarded probes of the fingertip: the motion executor that strategies compose.
+
+A **probe** at a :class:`Site` (a point on the object's box and the direction to
+approach it) runs, in one finger pose (:class:`Variant`), as a list of
+:class:`Segment`: a transfer to a start ``standoff`` outside the box, then a
+guarded straight-line approach of the tilted fingertip that stops on the
+detector's contact flag. On contact the finger backs off to just short of the
+contact and sweeps each face of the distal link that led into it (short guarded
+moves tangential to the surface: the voxels in front of that face, the contact
+set's free part, come inside the finger), then returns. A probe that touches
+nothing goes back the way it came. A **clearing line** (a site with ``end``)
+runs the finger held straight down from ``p`` to ``end``, guarded the same way.
+
+Safety by construction: every commanded configuration keeps the rigid bodies
+(arm and proximal link) ``clearance`` outside the object's box and above the
+table; only the compliant distal link ever enters the box, tilted so that its
+far part touches first, with a long lever for the deflection.
+
+:class:`ProbeExecutor` plans probes (:meth:`~ProbeExecutor.plan_probe`) and runs
+them tick by tick (:meth:`~ProbeExecutor.next_command`); which probe comes next
+is the strategy's, asked through a callback.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from explorer.runtime.options import Options
+from explorer.runtime.strategy import StrategyContext, Tick
+from explorer.strategies.motions import Clearance, distal_pose, line_waypoints
+from explorer.strategies.sites import (
+    Z_AXIS,
+    Segment,
+    Site,
+    Variant,
+    finger_rotation,
+    roll_axis,
+    shifted,
+)
+from robots.finger import FingerSpec, deflection_angle
+from sim.control import JointPath
+from sim.world import Observation
+
+
+@dataclass(frozen=True)
+class ProbeOptions(Options):
+    """How probes move (the executor's options).
+
+    Attributes:
+        tilt: angle [rad] of the finger axis from straight down at side sites
+            (tip towards the object).
+        top_tilt: angle [rad] of the finger axis from straight down at top
+            sites; above ``atan(friction)`` (0.46 rad for 0.5) the tip slides
+            on the face instead of jamming, and the normal force has a long
+            lever about the compliant joint.
+        roll: extra tilt [rad] of the rolled probes, both ways.
+        side: offset [m] of the side-sweep probes along the roll axis, both ways.
+        psi: turn [rad] of the distal link about its own axis.
+        standoff: distance [m] outside the object's box where approaches start.
+        depth: how far [m] into the box an approach may run (less where the
+            rigid bodies would come within ``clearance``).
+        clearance: distance [m] the arm and proximal link keep from the
+            object's box and from the table.
+        tip_height: lowest height [m] of the distal link's corners above the table.
+        approach_step: waypoint spacing [m] of guarded approaches.
+        transfer_step: waypoint spacing [m] of transfers.
+        clear_step: waypoint spacing [m] of clearing lines (they run in free
+            space, mostly: the arm stops at each waypoint).
+        approach_velocity: joint speed limit [rad/s] of approaches (default:
+            half the context's limit).
+        max_velocity: joint speed limit [rad/s] of transfers (default: the context's).
+        max_acceleration: joint acceleration limit [rad/s^2] of every path.
+        sweep: after a contact the deflected link is backed off ``backoff`` [m]
+            along the approach and each face of it (with ``trailing``, the faces
+            that trailed too) is swept by a short guarded move tangential to the
+            surface, so that the face sinks this far [m] into where its shell was
+            (the contact set's free voxels); 0 disables the sweeps.
+        backoff: see ``sweep`` [m].
+        trailing: sweep the trailing faces too (see ``sweep``).
+        touch: deflection [rad] read as the first touch (well under the
+            detector's threshold, above the sensor noise).
+    """
+
+    tilt: float = 0.5
+    top_tilt: float = 0.9
+    roll: float = 0.25
+    side: float = 0.004
+    psi: float = 0.0
+    standoff: float = 0.012
+    depth: float = 0.03
+    clearance: float = 0.01
+    tip_height: float = 0.004
+    approach_step: float = 0.004
+    transfer_step: float = 0.03
+    clear_step: float = 0.012
+    approach_velocity: float | None = None
+    max_velocity: float | None = None
+    max_acceleration: float = 2.0
+    sweep: float = 0.004
+    backoff: float = 0.001
+    trailing: bool = True
+    touch: float = 0.06
+
+    def validate(self) -> None:  # noqa: D102
+        self.require_finite("tilt", "top_tilt", "roll", "psi")
+        self.require_at_least(0.0, "side", "standoff", "depth", "clearance", "tip_height",
+                              "sweep", "backoff", "touch")
+        self.require_positive("approach_step", "transfer_step", "clear_step", "max_acceleration")
+        self.require_positive("approach_velocity", "max_velocity", optional=True)
+
+
+#: Plans the next probe (its segments), or None when there is none now.
+NextProbe = Callable[[], list[Segment] | None]
+
+
+class ProbeExecutor:
+    """Plans guarded probes and runs them tick by tick (see the module doc).
+
+    Args:
+        options: how probes move.
+
+    Attributes:
+        touched: the probe running now has met something (the strategy may clear it).
+        approach_contacts: contacts detected on approaches since :meth:`reset`.
+        probe_frame: ``(start pose, approach direction, roll axis)`` of the last
+            probe planned; the back-off and the sweeps after a contact use it.
+        q_ref: the arm configuration [rad] the last commanded motion ends at.
+    """
+
+    def __init__(self, options: ProbeOptions) -> None:
+        self.options = options
+        self.touched = False
+        self.approach_contacts = 0
+        self.probe_frame: tuple[NDArray, NDArray, NDArray] | None = None
+
+    # ------------------------------------------------------------------ set-up
+    def reset(self, ctx: StrategyContext, obs: Observation, lo: NDArray[np.float64],
+              hi: NDArray[np.float64]) -> None:
+        """Start an episode; ``lo``, ``hi`` [m]: corners of the box that holds the object."""
+        o = self.options
+        self.ctx = ctx
+        self.lo, self.hi = lo, hi
+        self.clear = Clearance(ctx.kinematics, lo, hi, o.clearance, ctx.table_z)
+        spec = ctx.finger
+        self._tip_offset = spec.tip_distance - float(spec.distal_pose[2, 3])
+        self.v_fast = o.max_velocity or ctx.max_joint_velocity
+        self.v_slow = o.approach_velocity or 0.5 * ctx.max_joint_velocity
+        self.q_ref = np.asarray(obs.q_arm, dtype=np.float64).copy()
+        self._plan: list[Segment] = []
+        self._current: Segment | None = None
+        self._defl_now = self._defl0 = 0.0
+        self.touched = False
+        self.approach_contacts = 0
+        self.probe_frame = None
+
+    @property
+    def idle(self) -> bool:
+        """No motion is running or planned."""
+        return self._current is None
+
+    # ------------------------------------------------------------------ geometry
+    def probe_line(self, site: Site, var: Variant) -> tuple[NDArray, NDArray]:
+        """Start and end poses (distal shape frame) of a probe's approach."""
+        o = self.options
+        d = site.d
+        if site.end is not None:
+            a = -Z_AXIS
+            e = np.cross(d, Z_AXIS) if abs(d[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+        elif site.top:
+            h = site.p - 0.5 * (self.lo + self.hi)
+            h[2] = 0.0
+            h = h / np.linalg.norm(h) if np.linalg.norm(h) > 1e-6 else np.array([-1.0, 0.0, 0.0])
+            beta = o.top_tilt + var.roll
+            a = np.cos(beta) * d + np.sin(beta) * h  # tip leans outwards, arm over the object
+            e = np.cross(h, Z_AXIS)
+        else:
+            beta = o.tilt + var.roll
+            a = np.cos(beta) * (-Z_AXIS) + np.sin(beta) * d  # tip leads towards the object
+            e = np.cross(d, Z_AXIS)
+        e = e / np.linalg.norm(e)
+        # The distal link is square in section: of the four equivalent turns about its
+        # axis, take the one nearest the present orientation (least wrist motion).
+        R_now = distal_pose(self.ctx.kinematics, self.q_ref)[:3, :3]
+        R = min((finger_rotation(a, e, o.psi + k * np.pi / 2) for k in range(4)),
+                key=lambda Rk: float(np.trace(Rk.T @ R_now)) * -1.0)
+        p = site.p + var.side * e
+        t0 = p - o.standoff * d if site.end is None else site.p
+        t1 = p + o.depth * d if site.end is None else site.end
+        T0, T1 = np.eye(4), np.eye(4)
+        T0[:3, :3] = T1[:3, :3] = R
+        T0[:3, 3] = t0 - self._tip_offset * a
+        T1[:3, 3] = t1 - self._tip_offset * a
+        return T0, T1
+
+    def safe_height(self) -> float:
+        """Height [m] of the distal frame above which it clears the box in any orientation."""
+        lo, hi = self.ctx.finger.distal.local_bounds()
+        return float(self.hi[2] + 0.01 + np.linalg.norm(hi - lo) / 2)
+
+    # ------------------------------------------------------------------ planning
+    def plan_probe(self, site: Site, var: Variant, q_start: NDArray | None = None
+                   ) -> list[Segment] | None:
+        """Transfer and guarded approach of a probe; ``q_start``: its start's IK, if known."""
+        o = self.options
+        kin = self.ctx.kinematics
+        T0, T1 = self.probe_line(site, var)
+        if q_start is None:
+            start_ik = kin.ik(FingerSpec.DISTAL, T0, self.q_ref)
+            if not start_ik.success:
+                return None
+            q_start = start_ik.q
+        step = o.approach_step if site.end is None else o.clear_step
+        approach = line_waypoints(kin, T0, T1, q_start, step)
+        if approach is None or not self.clear.rigid_ok(approach[0]):
+            return None
+        n_ok = 1
+        for q in approach[1:]:
+            T = distal_pose(kin, q)
+            if not (self.clear.rigid_ok(q) and self.clear.distal_above_table(T, o.tip_height)):
+                break
+            n_ok += 1
+        approach = approach[:n_ok]
+        if n_ok < 3:
+            return None
+        transfer = self._plan_transfer(distal_pose(kin, self.q_ref), T0, approach[0])
+        if transfer is None:
+            return None
+        self.probe_frame = (T0, site.d, roll_axis(T0, site))
+        kind = "approach" if site.end is None else "clear"
+        return [*transfer, Segment(approach, self.v_slow, True, kind)]
+
+    def _plan_transfer(self, Tc: NDArray, Ts: NDArray, q_goal: NDArray) -> list[Segment] | None:
+        kin = self.ctx.kinematics
+        step = self.options.transfer_step
+        if self.joint_line_ok(self.q_ref, q_goal):
+            return [Segment(q_goal[None, :], self.v_fast, False)]
+        direct = line_waypoints(kin, Tc, Ts, self.q_ref, step / 3)
+        if direct is not None and self.transfer_ok(direct):
+            return [Segment(direct, self.v_fast, False)]
+        z_safe = max(self.safe_height(), Tc[2, 3], Ts[2, 3])
+        Tu, Ta = Tc.copy(), Ts.copy()
+        Tu[2, 3] = z_safe
+        Ta[2, 3] = z_safe
+        segs: list[Segment] = []
+        q = self.q_ref
+        for A, B in ((Tc, Tu), (Tu, Ta), (Ta, Ts)):
+            w = line_waypoints(kin, A, B, q, step)
+            if w is None or not self.transfer_ok(w):
+                if len(segs) == 1 and self.joint_line_ok(q, q_goal, step=0.005):
+                    # lifted clear of the box, the arm can turn straight to the goal
+                    # (the Cartesian leg can fail on a branch of the IK)
+                    return [segs[0], Segment(q_goal[None, :], self.v_fast, False)]
+                return None
+            w = self._decimate(q, w)
+            segs.append(Segment(w, self.v_fast, False))
+            q = w[-1]
+        return segs
+
+    def _decimate(self, q0: NDArray, w: NDArray) -> NDArray:
+        """Fewer waypoints: skip those whose joint-space chord stays safe.
+
+        The arm stops at every waypoint, so fewer of them is a much quicker transfer.
+        """
+        out, last, i = [], q0, 0
+        while i < len(w):
+            j = len(w) - 1
+            while j > i and not self.joint_line_ok(last, w[j]):
+                j = (i + j) // 2
+            out.append(w[j])
+            last, i = w[j], j + 1
+        return np.asarray(out)
+
+    def joint_line_ok(self, q0: NDArray, q1: NDArray, step: float = 0.02) -> bool:
+        """Whether the straight joint-space line is a safe transfer (checked every ``step``)."""
+        n = max(1, int(np.ceil(float(np.max(np.abs(q1 - q0))) / step)))
+        return self.transfer_ok(q0 + np.linspace(0.0, 1.0, n + 1)[:, None] * (q1 - q0))
+
+    def transfer_ok(self, w: NDArray) -> bool:
+        """Whether every configuration of ``w`` (n, 7) keeps the whole finger off the box."""
+        kin = self.ctx.kinematics
+        for q in w:
+            T = distal_pose(kin, q)
+            if not (self.clear.rigid_ok(q) and self.clear.distal_clear(T, 0.002)
+                    and self.clear.distal_above_table(T, self.options.tip_height)):
+                return False
+        return True
+
+    # ------------------------------------------------------------------ the loop
+    def _on_contact(self, seg: Segment, q: NDArray, obs: Observation) -> JointPath:
+        """Back off to just short of the contact, then sweep the faces that led into it.
+
+        The contact's depth along the approach direction ``d`` is read from the
+        deflected distal link (whose surface touches the object); the undeflected
+        finger is backed off to ``backoff`` [m] short of it. From there each face of
+        the distal link that led into the contact (or ran parallel to the motion)
+        is swept by a short guarded move tangential to the face met: the voxels
+        in front of that face (the contact set's free part) come inside the finger.
+        """
+        o = self.options
+        w = seg.waypoints
+        k = int(np.argmin(np.max(np.abs(w - q), axis=1)))
+        self.touched = True
+        if seg.kind == "approach":
+            self.approach_contacts += 1
+        rest, self._plan = self._plan, []
+        assert self.probe_frame is not None
+        T0, d, _ = self.probe_frame
+        kin = self.ctx.kinematics
+        if seg.kind == "approach" and o.sweep > 0:
+            # the deflected link as it touches, backed off along d: its shells hold the set
+            T_now = distal_pose(kin, q)
+            T_def = kin.link_poses(q, obs.finger_angles)[FingerSpec.DISTAL]
+            over = float(np.max(self.clear.distal_corners(T_now) @ d)
+                         - np.max(self.clear.distal_corners(T_def) @ d))
+            # first straight back along d (the finger relaxes in free space), then turn
+            Tr = shifted(T_now, -(max(over, 0.0) + 2.0 * o.backoff) * d)
+            Tb = shifted(T_def, -o.backoff * d)
+            poses, guarded = [Tr, Tb], [False, True]
+            for t in self._sweep_moves(Tb, d):
+                poses += [shifted(Tb, t), Tb]
+                guarded += [True, False]
+            poses.append(T0)
+            guarded.append(False)
+            plan = self._plan_lines(q, poses, guarded)
+            if plan is not None:
+                plan[1].kind = "sweep"
+                self._plan = plan[1:]
+                return self._send(plan[0])
+        if seg.kind == "sweep":
+            # back to where the sweep started and carry on with the rest of the plan
+            self._plan = rest[1:] if rest and not rest[0].guarded else rest
+            return self._send(Segment(w[: k + 1][::-1], self.v_slow, False))
+        self._plan = []
+        return self._send(Segment(w[: k + 1][::-1], self.v_slow, False))
+
+    def _sweep_moves(self, T: NDArray, d: NDArray) -> list[NDArray]:
+        """Tangential moves [m] that sweep the shells of the distal link's leading faces."""
+        o = self.options
+        moves = []
+        R = T[:3, :3]
+        for axis in range(3):
+            for sign in (1.0, -1.0):
+                n = sign * R[:, axis]
+                if n @ d < -0.05 and not o.trailing:
+                    continue
+                t = n - (n @ d) * d
+                nt = float(np.linalg.norm(t))
+                if nt < 0.25:
+                    continue  # the face meets the surface nearly flat
+                moves.append(min(o.sweep / nt, 3.0 * o.sweep) * t / nt)
+        return moves
+
+    def _plan_lines(self, q0: NDArray, poses: list[NDArray], guarded: list[bool]
+                    ) -> list[Segment] | None:
+        """Straight lines from ``q0`` through ``poses`` (rigid bodies kept clear)."""
+        kin = self.ctx.kinematics
+        o = self.options
+        segs, q = [], q0
+        for T, g in zip(poses, guarded, strict=True):
+            w = line_waypoints(kin, distal_pose(kin, q), T, q, o.approach_step)
+            if w is None or not all(self.clear.rigid_ok(x) and self.clear.distal_above_table(
+                    distal_pose(kin, x), o.tip_height) for x in w):
+                return None
+            segs.append(Segment(w, self.v_slow, g, "sweep" if g else ""))
+            q = w[-1]
+        return segs
+
+    def _send(self, seg: Segment) -> JointPath:
+        if seg.guarded:
+            self._defl0 = self._defl_now
+        self._current = seg
+        self.q_ref = seg.waypoints[-1].copy()
+        return JointPath(seg.waypoints, max_velocity=seg.velocity,
+                         max_acceleration=self.options.max_acceleration)
+
+    def next_command(self, tick: Tick, next_probe: NextProbe) -> JointPath | None:
+        """The command for this tick; once the running probe ends, ``next_probe()`` plans one.
+
+        Returns a new path, or None (carry on; also when nothing is left to run).
+        """
+        self._defl_now = defl = deflection_angle(tick.obs.finger_angles)
+        seg = self._current
+        q = np.asarray(tick.obs.q_arm, dtype=np.float64)
+        if seg is not None and seg.kind == "sweep" and not tick.in_contact and (
+                defl > self._defl0 + self.options.touch):
+            # a sweep stops at the first touch: pressing on would only risk the finger
+            return self._on_contact(seg, q, tick.obs)
+        if seg is not None and seg.guarded and tick.in_contact:
+            return self._on_contact(seg, q, tick.obs)
+        if seg is not None and not tick.path_done:
+            return None
+        if self._plan:
+            nxt = self._plan.pop(0)
+            if nxt.guarded and tick.in_contact:
+                self._plan.insert(0, nxt)
+                return None
+            return self._send(nxt)
+        if seg is not None and seg.guarded and (
+                seg.kind != "clear" or not self.transfer_ok(seg.waypoints[-1:])):
+            # no contact on the whole approach: go back the way it came (a clearing
+            # line too, where it ends too close beside the box for a transfer)
+            return self._send(Segment(seg.waypoints[::-1], self.v_fast, False))
+        plan = next_probe()
+        if plan is None:
+            self._current = None
+            return None
+        self._plan = plan
+        return self._send(self._plan.pop(0))
