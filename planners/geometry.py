@@ -159,6 +159,10 @@ class ArmGeometry:
         distal_link = LINK_ORDER.index(spec.DISTAL)
         #: spheres covering the rigid bodies (arm and proximal link)
         self.rigid = _concat(rigid_parts)
+        #: which rigid spheres must keep clear of the table: all but those of the links
+        #: bolted to the base (:data:`BASE_LINKS`), which stand on it by construction
+        self.rigid_above_table = ~np.isin(self.rigid.link,
+                                          [LINK_ORDER.index(b) for b in BASE_LINKS])
         #: spheres covering the compliant distal link
         self.distal = _concat([(j, c @ T[:3, :3].T + T[:3, 3], r, distal_link)])
         self.distal_joint = j

@@ -103,15 +103,27 @@ def _field_lb(x, y, z, origin, cell, D):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True)
-def spheres_clear(frames, joint, center, need, table_check, table_z, origin, cell, D,
-                  ok):  # pragma: no cover - compiled
-    """Clear ``ok[s]`` when a sphere of state s is within ``need`` of a blocked cell.
+def _box_distance(x, y, z, lo, hi):  # pragma: no cover - compiled
+    """Distance [m] from a point to the axis-aligned box ``lo``..``hi`` (0 inside)."""
+    dx = max(lo[0] - x, 0.0, x - hi[0])
+    dy = max(lo[1] - y, 0.0, y - hi[1])
+    dz = max(lo[2] - z, 0.0, z - hi[2])
+    return np.sqrt(dx * dx + dy * dy + dz * dz)
 
-    Also where ``table_check`` and the sphere dips below ``table_z``
-    (see :mod:`planners.validity`).
+
+@nb.njit(cache=True)
+def spheres_clear(frames, joint, center, need, table_check, table_z, origin, cell, D,
+                  box, ok):  # pragma: no cover - compiled
+    """Clear ``ok[s]`` when a sphere of state s comes within ``need`` of the obstacle.
+
+    The obstacle is the blocked cells of distance field ``D`` (origin, cell), or, when
+    ``box`` (2, 3) is not empty, that axis-aligned box. Also where ``table_check``
+    and the sphere dips below ``table_z`` (see :mod:`planners.validity` and
+    :mod:`planners.clearance`).
     """
     n = frames.shape[0]
     m = joint.shape[0]
+    use_box = box.shape[0] == 2
     for s in range(n):
         if not ok[s]:
             continue
@@ -123,7 +135,11 @@ def spheres_clear(frames, joint, center, need, table_check, table_z, origin, cel
             if table_check[c] and z - need[c] < table_z:
                 ok[s] = False
                 break
-            if _field_lb(x, y, z, origin, cell, D) <= need[c]:
+            if use_box:
+                d = _box_distance(x, y, z, box[0], box[1])
+            else:
+                d = _field_lb(x, y, z, origin, cell, D)
+            if d <= need[c]:
                 ok[s] = False
                 break
 

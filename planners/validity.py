@@ -43,10 +43,12 @@ from numpy.typing import ArrayLike, NDArray
 from planners import kernels as _kernels_module
 from planners.edt import distance_to_mask
 from planners.exceptions import OptionsError
-from planners.geometry import BASE_LINKS, LINK_ORDER, ArmGeometry
+from planners.geometry import LINK_ORDER, ArmGeometry
 from planners.map_view import CONTACT, EMPTY, MapSnapshot
 
 _kernels: Any = _kernels_module  # numba dispatchers are untyped
+#: the kernels' "no box": the obstacle is the distance field
+_NO_BOX = np.empty((0, 3))
 
 
 @dataclass(frozen=True)
@@ -165,8 +167,7 @@ class ValidityChecker:
         half = 0.5 * o.motion_resolution
         self._rigid_need = geometry.rigid.radius + half
         self._distal_need = geometry.distal.radius + half
-        base = np.isin(geometry.rigid.link, [LINK_ORDER.index(b) for b in BASE_LINKS])
-        self._table_rigid = ~base
+        self._table_rigid = geometry.rigid_above_table
         self._table_distal = np.ones(len(geometry.distal.radius), dtype=bool)
         self._table_z = o.table_height + o.table_clearance
         self.checked_states = 0
@@ -199,10 +200,10 @@ class ValidityChecker:
         rf, cf = self.rigid_field, self.contact_field
         _kernels.spheres_clear(frames, g.rigid.joint, g.rigid.center, self._rigid_need,
                                self._table_rigid, self._table_z, rf.origin, rf.cell,
-                               rf.distance, ok)
+                               rf.distance, _NO_BOX, ok)
         _kernels.spheres_clear(frames, g.distal.joint, g.distal.center, self._distal_need,
                                self._table_distal, self._table_z, cf.origin, cf.cell,
-                               cf.distance, ok)
+                               cf.distance, _NO_BOX, ok)
         if ok.any():
             idx = np.flatnonzero(ok)
             gap = g.self_collision_gap(frames[idx])

@@ -38,6 +38,19 @@ class IkOptions:
         max_step: largest joint step per iteration [rad].
         restarts: random restarts (seeded) after the attempt from ``q_seed``.
         seed: seed of the restart generator (results are deterministic).
+        centring: gain [-] of a null-space pull towards the middle of the joint
+            ranges, added to the first step of each attempt (``(mid - q) *
+            centring / span`` projected onto the null space of the pose task), which
+            is taken even from a seed already on the target: along a chain of
+            poses, each seeded with the one before, the redundant joint then drifts
+            away from its limits rather than into them. 0: none.
+        world_error: measure the pose error in world axes (position difference and
+            ``log3`` of the relative rotation, with the LOCAL_WORLD_ALIGNED Jacobian)
+            instead of the SE(3) log in the target's frame. Both converge to the
+            same poses; along long chains of poses they resolve the arm's
+            redundancy differently, and the planar strategy's chains stay off the
+            joint limits with this one (with the SE(3) log it lost 4 of the
+            cylinder's 6 passes).
 
     """
 
@@ -48,6 +61,8 @@ class IkOptions:
     max_step: float = 0.2
     restarts: int = 10
     seed: int = 0
+    centring: float = 0.0
+    world_error: bool = False
 
 
 @dataclass(frozen=True)
@@ -279,18 +294,34 @@ class FingerArmKinematics:
         q = np.concatenate([q0, fa])
         pe = re = math.inf
         it = 0
-        for it in range(1, opts.max_iterations + 1):  # noqa: B007 - reported
+        for it in range(1, opts.max_iterations + 1):
             pin.forwardKinematics(self.model, self.data, q)
             current = pin.updateFramePlacement(self.model, self.data, fid)
-            err = pin.log6(current.actInv(T_target)).vector  # in the local frame
+            if opts.world_error:
+                err = np.concatenate([T_target.translation - current.translation,
+                                      pin.log3(T_target.rotation @ current.rotation.T)])
+            else:
+                err = pin.log6(current.actInv(T_target)).vector  # in the local frame
             pe = float(np.linalg.norm(T_target.translation - current.translation))
             re = float(np.linalg.norm(err[3:]))
-            if pe <= opts.position_tolerance and re <= opts.rotation_tolerance:
+            if pe <= opts.position_tolerance and re <= opts.rotation_tolerance and (
+                    it > 1 or not opts.centring):  # a centring solve takes its first step
                 break
-            J = pin.computeFrameJacobian(self.model, self.data, q, fid,
-                                         pin.ReferenceFrame.LOCAL)[:, :N_ARM]
-            J = pin.Jlog6(current.actInv(T_target)) @ J
-            dq = J.T @ np.linalg.solve(J @ J.T + opts.damping * np.eye(6), err)
+            if opts.world_error:
+                pin.computeJointJacobians(self.model, self.data, q)
+                J = pin.getFrameJacobian(self.model, self.data, fid,
+                                         pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:, :N_ARM]
+            else:
+                J = pin.computeFrameJacobian(self.model, self.data, q, fid,
+                                             pin.ReferenceFrame.LOCAL)[:, :N_ARM]
+                J = pin.Jlog6(current.actInv(T_target)) @ J
+            if it == 1 and opts.centring:
+                Jp = J.T @ np.linalg.solve(J @ J.T + opts.damping * np.eye(6), np.eye(6))
+                pull = (0.5 * (self.lower + self.upper) - q[:N_ARM]) * (
+                    opts.centring / (self.upper - self.lower))
+                dq = Jp @ err + (np.eye(N_ARM) - Jp @ J) @ pull
+            else:
+                dq = J.T @ np.linalg.solve(J @ J.T + opts.damping * np.eye(6), err)
             step = float(np.max(np.abs(dq)))
             if step > opts.max_step:
                 dq *= opts.max_step / step

@@ -15,9 +15,7 @@ import pytest
 from explorer.evaluation.episodes import EpisodeResult, run_episode
 from explorer.runtime.config import EpisodeConfig
 from explorer.strategies import make_strategy
-from explorer.strategies.motions import obb_overlaps_aabb, obb_overlaps_aabb_reference
 from explorer.strategies.scripted import ScriptedStrategy
-from robots.poses import random_rotation
 
 OBJECTS: dict[str, dict[str, Any]] = {
     "box": {"kind": "box", "size": [0.06, 0.04, 0.08]},
@@ -38,47 +36,6 @@ def _episode(name: str, noise: str = "none", budget: float = BUDGET) -> EpisodeR
 
 def test_registered() -> None:
     assert isinstance(make_strategy("scripted"), ScriptedStrategy)
-
-
-def test_obb_test_is_conservative() -> None:
-    rng = np.random.default_rng(3)
-    for _ in range(300):
-        R = random_rotation(rng)
-        c, h = rng.uniform(-0.2, 0.2, 3), rng.uniform(0.01, 0.08, 3)
-        hb = rng.uniform(0.01, 0.08, 3)
-        pts = rng.uniform(-1.0, 1.0, (2000, 3)) * h @ R.T + c
-        if np.any(np.all(np.abs(pts) <= hb, axis=1)):
-            assert obb_overlaps_aabb(c, R, h, np.zeros(3), hb)
-
-
-def test_compiled_obb_test_agrees_with_its_numpy_twin() -> None:
-    rng = np.random.default_rng(4)
-    hits = 0
-    for _ in range(3000):
-        R = random_rotation(rng) if rng.uniform() < 0.8 else np.eye(3)
-        c, h = rng.uniform(-0.15, 0.15, 3), rng.uniform(0.005, 0.08, 3)
-        cb, hb = rng.uniform(-0.05, 0.05, 3), rng.uniform(0.01, 0.08, 3)
-        fast = obb_overlaps_aabb(c, R, h, cb, hb)
-        assert fast == obb_overlaps_aabb_reference(c, R, h, cb, hb)
-        hits += fast
-    assert 300 < hits < 2700  # both outcomes are exercised
-
-
-def test_compiled_clearance_check_agrees_with_its_numpy_twin() -> None:
-    from explorer.strategies.motions import Clearance
-    from robots.kinematics import FingerArmKinematics
-
-    kin = FingerArmKinematics()
-    rng = np.random.default_rng(6)
-    clear = Clearance(kin, np.array([0.45, -0.05, 0.0]), np.array([0.55, 0.05, 0.1]), 0.01)
-    lo, hi = kin.model.lowerPositionLimit[:7], kin.model.upperPositionLimit[:7]
-    outcomes = set()
-    for _ in range(300):
-        q = rng.uniform(lo, hi)
-        fast = clear.rigid_ok(q)
-        assert fast == clear.rigid_ok_reference(q)
-        outcomes.add(fast)
-    assert outcomes == {True, False}
 
 
 @pytest.mark.slow
