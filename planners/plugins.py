@@ -118,16 +118,45 @@ def import_attr(ref: str) -> object:
     Raises:
         ImportError, AttributeError: the module or the attribute is not there.
     """
-    module, _, attr = ref.partition(":")
-    if not module or not attr:
-        raise ImportError(f"{ref!r} is not of the form module:attr")
     here = str(Path.cwd())
     if here not in sys.path:
         sys.path.append(here)
+    return _import(ref)
+
+
+def _import(ref: str) -> object:
+    module, _, attr = ref.partition(":")
+    if not module or not attr:
+        raise ImportError(f"{ref!r} is not of the form module:attr")
     obj: object = importlib.import_module(module)
     for part in attr.split("."):
         obj = getattr(obj, part)
     return obj
+
+
+def lazy_exports(package: str, exports: Mapping[str, str]
+                 ) -> tuple[Callable[[str], object], Callable[[], list[str]]]:
+    """A package's module ``__getattr__`` and ``__dir__`` that import each export on first use.
+
+    ``exports`` maps a public name to ``"module:attr"``; the package stays light to
+    import (nothing behind it is loaded until a name is asked for), as Gymnasium's
+    ``wrappers/__init__.py`` does it. Use::
+
+        __getattr__, __dir__ = lazy_exports(__name__, {"VoxelMap": "explorer.map:VoxelMap"})
+    """
+
+    def __getattr__(name: str) -> object:
+        ref = exports.get(name)
+        if ref is None:
+            raise AttributeError(f"module {package!r} has no attribute {name!r}")
+        value = _import(ref)
+        setattr(sys.modules[package], name, value)  # later lookups are plain attributes
+        return value
+
+    def __dir__() -> list[str]:
+        return sorted({*vars(sys.modules[package]), *exports})
+
+    return __getattr__, __dir__
 
 
 class Registry(Generic[T]):

@@ -1,1 +1,36 @@
-"""io."""
+"""Files and queries other tools read: ``map.npz``, exports, ``map.png``, free space.
+
+May import :mod:`explorer.map` and :mod:`explorer.sweeping`; never evaluation or grasping.
+"""
+
+from typing import TYPE_CHECKING
+
+from planners.plugins import lazy_exports
+
+if TYPE_CHECKING:
+    from explorer.io.export import export_map
+    from explorer.io.figures import plot_map
+    from explorer.io.free_space import FreeSpace
+    from explorer.io.map_io import atomic_write, load_map, map_arrays, read_map_arrays, save_map
+
+__all__ = [
+    "FreeSpace",
+    "atomic_write",
+    "export_map",
+    "load_map",
+    "map_arrays",
+    "plot_map",
+    "read_map_arrays",
+    "save_map",
+]
+
+__getattr__, __dir__ = lazy_exports(__name__, {
+    "FreeSpace": "explorer.io.free_space:FreeSpace",
+    "atomic_write": "explorer.io.map_io:atomic_write",
+    "export_map": "explorer.io.export:export_map",
+    "load_map": "explorer.io.map_io:load_map",
+    "map_arrays": "explorer.io.map_io:map_arrays",
+    "plot_map": "explorer.io.figures:plot_map",
+    "read_map_arrays": "explorer.io.map_io:read_map_arrays",
+    "save_map": "explorer.io.map_io:save_map",
+})

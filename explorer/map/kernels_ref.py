@@ -11,21 +11,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from explorer.map import kernels as K
-from explorer.map.link_voxels import LinkVoxelizer
+from explorer.map.link_voxels import LinkVoxelizer, candidate_box
 from explorer.map.voxel_map import Grid
-
-
-def candidate_box(
-    grid: Grid, link: LinkVoxelizer, T: NDArray[np.float64], grow: float = 0.0
-) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Index bounds (lo, hi exclusive) of voxels whose centres may lie near the link."""
-    R, p = T[:3, :3], T[:3, 3]
-    c = link.world_center(R, p)
-    e = link.world_extent(R, grow) + grid.resolution
-    lo = np.floor((c - e - grid.origin_array) / grid.resolution - 0.5).astype(np.int64)
-    hi = np.ceil((c + e - grid.origin_array) / grid.resolution - 0.5).astype(np.int64) + 1
-    shape = np.asarray(grid.shape)
-    return np.clip(lo, 0, shape), np.clip(hi, 0, shape)
 
 
 def box_indices(lo: NDArray[np.int64], hi: NDArray[np.int64]) -> NDArray[np.int64]:
