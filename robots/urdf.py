@@ -103,22 +103,30 @@ def _atomic_write(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def _resolve_uri(uri: str, source: Path) -> str:
+def package_root(source: Path) -> Path:
+    """The folder that holds the packages a ``package://PKG/...`` URI of ``source`` names.
+
+    example-robot-data installs its URDFs at ``<share>/example-robot-data/robots/<robot>/urdf/``;
+    a URI ``package://PKG/REL`` is the file ``<share>/PKG/REL``. Pinocchio is given this
+    folder as its package directory, so both read the same files.
+    """
+    return source.parents[4]
+
+
+def resolve_uri(uri: str, source: Path) -> Path:
+    """Absolute path of a mesh URI (``package://PKG/REL`` or relative) of the URDF ``source``.
+
+    Raises:
+        UrdfError: the URI does not name an existing file.
+    """
     if uri.startswith("package://"):
-        rest = uri[len("package://") :]
-        pkg, _, rel = rest.partition("/")
-        # "package://example-robot-data/robots/..." -> <share>/example-robot-data/robots/...
-        robots_dir = source.parents[2]  # .../robots
-        root = robots_dir.parent
-        if pkg == root.name:
-            resolved = root / rel
-        else:
-            resolved = robots_dir.parent.parent / pkg / rel
+        pkg, _, rel = uri[len("package://") :].partition("/")
+        resolved = package_root(source) / pkg / rel
     else:
         resolved = (source.parent / uri).resolve()
     if not resolved.is_file():
         raise UrdfError(f"mesh {uri!r} of {source} does not resolve to a file ({resolved})")
-    return str(resolved)
+    return resolved
 
 
 def _build(spec: FingerSpec, source: Path, out_dir: Path, digest: str) -> str:
@@ -136,7 +144,7 @@ def _build(spec: FingerSpec, source: Path, out_dir: Path, digest: str) -> str:
             if child is not None and child.get("link") in _REMOVED_LINKS:
                 robot.remove(elem)
     for mesh in robot.iter("mesh"):
-        mesh.set("filename", _resolve_uri(mesh.get("filename", ""), source))
+        mesh.set("filename", str(resolve_uri(mesh.get("filename", ""), source)))
 
     prox, dist = spec.PROXIMAL, spec.DISTAL
     robot.append(_link(prox, spec.proximal, spec.proximal_pose, spec.proximal_mass,
