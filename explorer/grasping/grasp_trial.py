@@ -25,9 +25,10 @@ import pybullet as pb
 
 from explorer.exceptions import InvalidInputError
 from explorer.grasping.grasps import GraspCandidate
+from robots.hand import panda_hand_geometry
 from robots.shapes import Box, Cylinder, Shape, Sphere
 from sim.exceptions import ObjectSpecError
-from sim.hand import PandaHand, panda_hand_geometry
+from sim.hand import PandaHand
 from sim.objects import build_shape
 from sim.world import TABLE_HALF_EXTENTS
 

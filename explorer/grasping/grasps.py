@@ -52,7 +52,7 @@ from explorer.exceptions import InvalidInputError, MapFormatError
 from explorer.io.free_space import FreeSpace
 from explorer.io.map_io import SCHEMA, atomic_write, load_map
 from explorer.map.voxel_map import VoxelMap
-from sim.hand import PandaHandGeometry, panda_hand_geometry
+from robots.hand import PandaHandGeometry, panda_hand_geometry
 
 _SQRT3_2 = 0.8660254037844386
 _LOCALIZED = 1

@@ -39,8 +39,8 @@ from explorer.exceptions import InvalidInputError
 from explorer.runtime.strategy import DONE, Done, Tick
 from explorer.strategies.scripted import _Z, ScriptedStrategy, _Site, _Variant
 from explorer.sweeping.sweeper import Sweeper
+from robots.hand import panda_hand_geometry
 from sim.control import JointPath
-from sim.hand import panda_hand_geometry
 
 
 def cover(a: float, b: float, width: float) -> list[float]:

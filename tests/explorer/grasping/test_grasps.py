@@ -24,9 +24,9 @@ from explorer.grasping.grasps import GraspOptions, hand_regions, plan, plan_gras
 from explorer.io.map_io import map_arrays, save_map
 from explorer.map.voxel_map import State, VoxelMap
 from explorer.sweeping.sweeper import Sweeper, SweeperOptions
+from robots.hand import panda_hand_geometry
 from robots.poses import make_pose, rotation_about
 from robots.shapes import Box
-from sim.hand import panda_hand_geometry
 from sim.objects import build_shape
 from tests.explorer.helpers import separation
 
