@@ -107,8 +107,7 @@ def _batch(args: argparse.Namespace) -> int:
 
 
 def _grasps(args: argparse.Namespace) -> int:
-    from explorer.grasping.grasp_trial import episode_object, try_grasps
-    from explorer.grasping.grasps import plan, write_grasps
+    from explorer.grasping import episode_object, plan, try_grasps, write_grasps
 
     map_path = Path(args.map)
     result = plan(map_path)

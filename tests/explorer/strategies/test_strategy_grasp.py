@@ -3,7 +3,7 @@
 The slow tests run the whole chain a user runs: an episode on the box or the
 cylinder (``explorer run --strategy grasp --budget 300``), its ``map.npz``
 written and read back, grasps planned on it, every kept candidate checked
-against the map by :func:`tests.explorer.grasping.test_grasps.independent_check` (which
+against the map by :func:`tests.explorer.grasping.synthetic.independent_check` (which
 does not use the planner's code), and the top five tried in simulation on a
 dynamic copy of the object.
 """
@@ -18,8 +18,7 @@ import pytest
 from explorer import cli
 from explorer.evaluation.episodes import run_episode, write_outputs
 from explorer.exceptions import InvalidInputError
-from explorer.grasping.grasp_trial import try_grasps
-from explorer.grasping.grasps import GraspOptions, plan_grasps
+from explorer.grasping import GraspOptions, plan_grasps, try_grasps
 from explorer.io.map_io import load_map
 from explorer.runtime.config import EpisodeConfig
 from explorer.runtime.episode import EpisodeRuntime
@@ -27,7 +26,7 @@ from explorer.strategies import make_strategy
 from explorer.strategies.grasp_prep import GraspPrepStrategy, cover
 from explorer.strategies.motions import distal_pose
 from robots.finger import FingerSpec
-from tests.explorer.grasping.test_grasps import independent_check
+from tests.explorer.grasping.synthetic import independent_check
 
 OBJECTS = {
     "box": {"kind": "box", "size": [0.06, 0.04, 0.08]},

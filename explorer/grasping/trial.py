@@ -24,7 +24,7 @@ import numpy as np
 import pybullet as pb
 
 from explorer.exceptions import InvalidInputError
-from explorer.grasping.grasps import GraspCandidate
+from explorer.grasping.candidates import GraspCandidate
 from robots.hand import panda_hand_geometry
 from robots.shapes import Box, Cylinder, Shape, Sphere
 from sim.exceptions import ObjectSpecError

@@ -1,4 +1,4 @@
-"""Grasp planning: the independent free-space check, ranking, empty and malformed maps.
+"""Synthetic maps for the grasp tests, and a free-space check that shares no code with the planner.
 
 Maps come from a synthetic sweep (:func:`synthetic_map`): the compliant finger's
 distal link (a 20 x 20 x 60 mm box) is placed by exact geometry at poses that
@@ -6,22 +6,21 @@ do not penetrate the object or the table — hugging every side and the top at
 0.5 mm, and on a coarse grid elsewhere — and run through the real
 :class:`~explorer.sweeping.sweeper.Sweeper`; then it pokes the faces with its tip (a
 contact) at a few points, which opens contact sets that localize at once
-(their normals come from the sweeper, as in an episode).
+(their normals come from the sweeper, as in an episode). :func:`independent_check`
+tests a candidate's jaws against the map's states.
 """
 
 from __future__ import annotations
 
 import functools
-import json
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pytest
 
-from explorer.exceptions import InvalidInputError, MapFormatError
-from explorer.grasping.grasps import GraspOptions, hand_regions, plan, plan_grasps, write_grasps
-from explorer.io.map_io import map_arrays, save_map
+from explorer.grasping import GraspCandidate, GraspOptions
+from explorer.io.map_io import save_map
 from explorer.map.voxel_map import State, VoxelMap
 from explorer.sweeping.sweeper import Sweeper, SweeperOptions
 from robots.hand import panda_hand_geometry
@@ -144,17 +143,8 @@ def cached_map(kind: str) -> tuple[VoxelMap, Sweeper]:
     return synthetic_map(BOX_SPEC if kind == "box" else CYL_SPEC)
 
 
-@pytest.fixture
-def box_map() -> tuple[VoxelMap, Sweeper]:
-    return cached_map("box")
-
-
-@pytest.fixture
-def cylinder_map() -> tuple[VoxelMap, Sweeper]:
-    return cached_map("cylinder")
-
-
-def _saved(tmp_path, vmap: VoxelMap, sw: Sweeper):
+def saved_map(tmp_path: Path, vmap: VoxelMap, sw: Sweeper) -> Path:
+    """``vmap`` and the sweeper's contact sets written to ``tmp_path / "map.npz"``."""
     return save_map(tmp_path / "map.npz", vmap, sw.sets)
 
 
@@ -164,7 +154,8 @@ def _points_in_box(R, p, center, half, spacing):
     return local @ R.T + p
 
 
-def independent_check(vmap: VoxelMap, cand, opt: GraspOptions, dense=None) -> tuple[int, int]:
+def independent_check(vmap: VoxelMap, cand: GraspCandidate, opt: GraspOptions,
+                      dense: np.ndarray | None = None) -> tuple[int, int]:
     """Points of the jaws not in Empty voxels, and points checked.
 
     Each finger box (from the URDF), at the candidate's pose and width, is swept
@@ -200,125 +191,3 @@ def independent_check(vmap: VoxelMap, cand, opt: GraspOptions, dense=None) -> tu
             total += len(st)
             assert np.all(pts[~inside][:, 2] > 0.0), "a jaw beyond the target hits the table"
     return bad, total
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("which", ["box_map", "cylinder_map"])
-def test_kept_candidates_jaws_and_approach_lie_in_empty_voxels(which, request, tmp_path):
-    vmap, sw = request.getfixturevalue(which)
-    opt = GraspOptions()
-    cands = plan_grasps(_saved(tmp_path, vmap, sw), opt)
-    assert len(cands) >= 5
-    dense = vmap.dense()
-    for c in cands:
-        bad, total = independent_check(vmap, c, opt, dense)
-        assert total > 1000
-        assert bad == 0, c.reason
-        assert c.width <= 0.08 + 1e-12
-        assert abs(np.linalg.norm(c.quaternion_xyzw) - 1) < 1e-9
-
-
-def test_candidates_are_ranked_and_json_has_the_contract_fields(box_map, tmp_path):
-    vmap, sw = box_map
-    path = _saved(tmp_path, vmap, sw)
-    cands = plan_grasps(path)
-    scores = [c.score for c in cands]
-    assert scores == sorted(scores, reverse=True)
-    j, png = write_grasps(cands, tmp_path / "out", path)
-    data = json.loads(j.read_text())
-    assert isinstance(data, list) and len(data) == len(cands)
-    for entry in data:
-        assert {"position", "quaternion_xyzw", "width", "score", "reason"} <= set(entry)
-    assert png.stat().st_size > 1000
-    # hand convention: y of the quaternion's rotation is the closing direction
-    c = cands[0]
-    x, y, z, w = c.quaternion_xyzw
-    Ry = np.array([2 * (x * y - z * w), 1 - 2 * (x * x + z * z), 2 * (y * z + x * w)])
-    np.testing.assert_allclose(Ry, c.closing, atol=1e-9)
-
-
-def test_pairs_too_wide_for_the_hand_are_said_so(box_map):
-    vmap, sw = box_map
-    result = plan(vmap, GraspOptions(jaw_clearance=0.03), arrays=map_arrays(vmap, sw.sets))
-    assert result.candidates == () and result.pairs == 0
-    assert result.rejected["too wide"] > 0
-    assert "wider than the hand's 80 mm opening" in result.message
-
-
-def test_ranking_prefers_the_better_antipodal_pair(box_map):
-    vmap, sw = box_map
-    from explorer.io.map_io import map_arrays
-
-    arrays = map_arrays(vmap, sw.sets)
-    best = plan_grasps(vmap, arrays=arrays)[0]
-    # tilt one set of the best pair by 10 deg (inside the 25 deg friction cone, so the pair
-    # survives): its candidates must now rank lower
-    tilted = dict(arrays)
-    normals = arrays["set_normals"].copy()
-    k = best.contacts[0]
-    normals[k] = rotation_about([0, 0, 1], np.deg2rad(10)) @ normals[k]
-    tilted["set_normals"] = normals
-    again = plan_grasps(vmap, arrays=tilted)
-    with_k = [c.score for c in again if k in c.contacts]
-    assert with_k and max(with_k) < best.score
-    assert again[0].score >= best.score - 1e-12
-
-
-def test_a_map_without_localized_surface_gives_no_grasps_plainly(tmp_path):
-    vmap = VoxelMap.from_bounds([0.4, -0.1, 0.0], [0.6, 0.1, 0.15], 0.002)
-    vmap.set_states([[10, 10, 10]], State.EMPTY)
-    p = save_map(tmp_path / "map.npz", vmap, ())
-    result = plan(p)
-    assert result.candidates == ()
-    assert "no localized surface" in result.message
-    j, _ = write_grasps([], tmp_path / "out")
-    assert json.loads(j.read_text()) == []
-
-
-def test_table_contacts_are_not_the_object(box_map):
-    vmap, sw = box_map
-    from explorer.io.map_io import map_arrays
-
-    arrays = dict(map_arrays(vmap, sw.sets))
-    # move every set to the table top: nothing is left to grasp
-    g = vmap.grid
-    status = arrays["set_status"]
-    keys = []
-    offsets = [0]
-    for i in range(len(status)):
-        ijk = np.array([[10 + i, 10, 0]])
-        keys.append(g.linear(ijk))
-        offsets.append(offsets[-1] + 1)
-    arrays["set_voxels"] = np.concatenate(keys)
-    arrays["set_offsets"] = np.asarray(offsets)
-    arrays["set_normals"] = np.tile([0.0, 0.0, 1.0], (len(status), 1))
-    result = plan(vmap, arrays=arrays)
-    assert result.candidates == ()
-    assert result.skipped_table == int(np.sum(status == 1))
-    assert "on the table" in result.message
-
-
-def test_errors_for_other_schemas_and_formats(tmp_path):
-    bad = tmp_path / "map.npz"
-    np.savez(bad, schema=np.array("voxel-map/0"), resolution=np.array(0.001),
-             origin=np.zeros(3), states=np.zeros((1, 1, 1), np.uint8))
-    with pytest.raises(MapFormatError, match="voxel-map/1"):
-        plan_grasps(bad)
-    other = tmp_path / "map.bt"
-    other.write_bytes(b"# Octomap OcTree binary file\n")
-    with pytest.raises(MapFormatError, match="unknown map format"):
-        plan_grasps(other)
-    text = tmp_path / "notzip.npz"
-    text.write_text("hello")
-    with pytest.raises(MapFormatError, match="not a readable npz"):
-        plan_grasps(text)
-    with pytest.raises(InvalidInputError):
-        GraspOptions(friction_angle=2.0)
-
-
-def test_regions_cover_the_whole_hand():
-    geo = panda_hand_geometry()
-    regions = hand_regions(0.06, 0.046, GraspOptions(), geo)
-    names = {n for n, _, _ in regions}
-    assert {f"approach:{b.name}" for b in geo.boxes} <= names
-    assert {f"closing:{b.name}" for b in geo.boxes if b.side} <= names

@@ -1,6 +1,6 @@
 """Grasp trials: the top-5 candidates on synthetic-sweep maps of the box and the cylinder succeed.
 
-The maps come from :func:`tests.explorer.grasping.test_grasps.synthetic_map` (exact
+The maps come from :func:`tests.explorer.grasping.synthetic.synthetic_map` (exact
 non-penetrating finger poses through the real sweeper). Grasps on the maps of
 closed-loop episodes are tested in :mod:`tests.explorer.strategies.test_strategy_grasp`.
 """
@@ -13,10 +13,9 @@ import numpy as np
 import pytest
 
 from explorer.exceptions import InvalidInputError
-from explorer.grasping.grasp_trial import TrialOptions, run_trial, try_grasps
-from explorer.grasping.grasps import plan_grasps
+from explorer.grasping import TrialOptions, plan_grasps, run_trial, try_grasps
 from explorer.io.map_io import map_arrays
-from tests.explorer.grasping.test_grasps import BOX_SPEC, CYL_SPEC, cached_map
+from tests.explorer.grasping.synthetic import BOX_SPEC, CYL_SPEC, cached_map
 
 
 @pytest.fixture(scope="module", params=["box", "cylinder"])
