@@ -1,6 +1,6 @@
 """``grasp``: explore an object for a parallel-jaw (Panda hand) grasp from above.
 
-A grasp planner (:mod:`explorer.grasping.grasps`) needs two things of a map: localized
+A grasp planner (:mod:`explorer.grasping`) needs two things of a map: localized
 contacts with normals on two opposite faces, and known-free space wherever the
 hand's fingers, palm, approach and closing sweep will be. The scripted
 protocol spends its time on the top face first; this strategy spends it on
@@ -20,9 +20,9 @@ what a top-down grasp across the object's narrow horizontal side needs:
 
 Everything is laid out from the object's box (the target volume shrunk by the
 margin, the stand-in for the vision system), the hand's geometry
-(:func:`sim.hand.panda_hand_geometry`) and the finger's section, so it applies
+(:func:`robots.hand.panda_hand_geometry`) and the finger's section, so it applies
 to objects not seen before; an object whose narrow side does not fit the hand
-opening still gets probes and clearing lines, and :mod:`explorer.grasping.grasps` will
+opening still gets probes and clearing lines, and :mod:`explorer.grasping` will
 say the pairs are too wide.
 
 Safety is the probes' (:mod:`explorer.strategies.probes`): every line keeps the
@@ -42,8 +42,8 @@ from explorer.strategies.layouts import ProbeSequence, finger_section, object_bo
 from explorer.strategies.probes import ProbeExecutor, ProbeOptions
 from explorer.strategies.sites import Z_AXIS, Site
 from explorer.sweeping.sweeper import Sweeper
+from robots.hand import panda_hand_geometry
 from sim.control import JointPath
-from sim.hand import panda_hand_geometry
 from sim.world import Observation
 
 
