@@ -11,7 +11,8 @@ Each body is covered by spheres (a superset of the solid, never a subset):
 
 - :class:`~robots.shapes.Sphere`: itself;
 - :class:`~robots.shapes.Cylinder` of radius ``R``: centres on the axis ``s`` apart
-  (ends included), radius ``sqrt(R^2 + (s/2)^2)``;
+  (ends included), ``s`` at most ``cover_edge`` or ``R/4`` whichever is larger, radius
+  ``sqrt(R^2 + (s/2)^2)``: at most 0.8 % over ``R`` (0.5 mm on the Panda's 6 cm links);
 - :class:`~robots.shapes.Box`: a grid of cells no longer than ``cover_edge`` on a
   side, one circumscribed sphere per cell;
 - :class:`~robots.shapes.Capsule`: centres on the segment ``s`` apart, radius ``r + s/2``.
@@ -56,7 +57,7 @@ def sphere_cover(shape: Shape, cover_edge: float) -> tuple[NDArray[np.float64], 
     if isinstance(shape, Cylinder | Capsule):
         r = shape.radius
         length = shape.height if isinstance(shape, Cylinder) else shape.length
-        m = max(1, math.ceil(length / max(cover_edge, 0.5 * r)))
+        m = max(1, math.ceil(length / max(cover_edge, 0.25 * r)))
         s = length / m
         z = np.linspace(-0.5 * length, 0.5 * length, m + 1)
         rad = math.hypot(r, 0.5 * s) if isinstance(shape, Cylinder) else r + 0.5 * s

@@ -10,9 +10,8 @@ from planners.plugins import lazy_exports
 
 if TYPE_CHECKING:
     from explorer.map.kernels_ref import DenseReferenceMap, inside_voxels
-    from explorer.map.link_voxels import LinkVoxelizer, candidate_box
-    from explorer.map.octree import count_region_leaves
-    from explorer.map.voxel_map import Grid, State, SweepResult, VoxelMap
+    from explorer.map.link_voxels import LinkVoxelizer
+    from explorer.map.voxel_map import Grid, State, SweepResult, VoxelMap, candidate_box
 
 __all__ = [
     "DenseReferenceMap",
@@ -22,7 +21,6 @@ __all__ = [
     "SweepResult",
     "VoxelMap",
     "candidate_box",
-    "count_region_leaves",
     "inside_voxels",
 ]
 
@@ -33,7 +31,6 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "State": "explorer.map.voxel_map:State",
     "SweepResult": "explorer.map.voxel_map:SweepResult",
     "VoxelMap": "explorer.map.voxel_map:VoxelMap",
-    "candidate_box": "explorer.map.link_voxels:candidate_box",
-    "count_region_leaves": "explorer.map.octree:count_region_leaves",
+    "candidate_box": "explorer.map.voxel_map:candidate_box",
     "inside_voxels": "explorer.map.kernels_ref:inside_voxels",
 })

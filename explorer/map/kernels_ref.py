@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from explorer.map import kernels as K
-from explorer.map.link_voxels import LinkVoxelizer, candidate_box
-from explorer.map.voxel_map import Grid
+from explorer.map import tree
+from explorer.map.link_voxels import LinkVoxelizer
+from explorer.map.voxel_map import Grid, candidate_box
 
 
 def box_indices(lo: NDArray[np.int64], hi: NDArray[np.int64]) -> NDArray[np.int64]:
@@ -43,6 +43,6 @@ class DenseReferenceMap:
         """Empty the voxels inside ``link`` at ``T``; returns how many changed."""
         ijk = inside_voxels(self.grid, link, T)
         view = self.states[ijk[:, 0], ijk[:, 1], ijk[:, 2]]
-        changed = int(np.count_nonzero(view != K.EMPTY))
-        self.states[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = K.EMPTY
+        changed = int(np.count_nonzero(view != tree.EMPTY))
+        self.states[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = tree.EMPTY
         return changed

@@ -19,7 +19,6 @@ the real one: sensor noise and the simulator's penetration of contacts.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,9 +26,6 @@ from numpy.typing import NDArray
 from explorer.exceptions import InvalidInputError
 from explorer.map import kernels as K
 from robots.shapes import Box, Capsule, Cylinder, Mesh, Shape, Sphere
-
-if TYPE_CHECKING:
-    from explorer.map.voxel_map import Grid
 
 _SQRT3_2 = 0.8660254037844386
 #: Extra reach [m] of :meth:`LinkVoxelizer.touches`, so that a voxel meeting the
@@ -179,16 +175,3 @@ class LinkVoxelizer:
     def world_center(self, R: NDArray[np.float64], p: NDArray[np.float64]) -> NDArray:
         """World position [m] of the centre of the link's bounds."""
         return p + R @ self.bbox_center
-
-
-def candidate_box(
-    grid: Grid, link: LinkVoxelizer, T: NDArray[np.float64], grow: float = 0.0
-) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Index bounds (lo, hi exclusive) of voxels whose centres may lie near the link."""
-    R, p = T[:3, :3], T[:3, 3]
-    c = link.world_center(R, p)
-    e = link.world_extent(R, grow) + grid.resolution
-    lo = np.floor((c - e - grid.origin_array) / grid.resolution - 0.5).astype(np.int64)
-    hi = np.ceil((c + e - grid.origin_array) / grid.resolution - 0.5).astype(np.int64) + 1
-    shape = np.asarray(grid.shape)
-    return np.clip(lo, 0, shape), np.clip(hi, 0, shape)

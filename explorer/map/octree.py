@@ -10,13 +10,8 @@ dense array.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 from numpy.typing import NDArray
-
-if TYPE_CHECKING:
-    from explorer.map.voxel_map import VoxelMap
 
 _MIXED = -1
 
@@ -69,12 +64,17 @@ def count_region_leaves_dense(states: NDArray[np.uint8]) -> int:
     return int(c.reshape(-1)[0])
 
 
-def count_region_leaves(vmap: VoxelMap) -> int:
-    """Leaves of the minimal region octree over ``vmap`` (quadtree when nz == 1)."""
-    if vmap.grid.shape[2] == 1:
-        return count_region_leaves_dense(vmap.dense()[:, :, 0])
-    top, mids, leaves, _, _, meta = vmap._pools()
-    n_mid, n_leaf = int(meta[0]), int(meta[1])
+def count_region_leaves(top: NDArray, mids: NDArray, leaves: NDArray, n_mid: int,
+                        n_leaf: int) -> int:
+    """Leaves of the minimal region octree over a sparse tree's pools (see the module doc).
+
+    Args:
+        top: the tree's top table (:mod:`explorer.map.kernels`).
+        mids: its inner nodes.
+        leaves: its leaves.
+        n_mid: how many of ``mids`` are in use.
+        n_leaf: how many of ``leaves`` are in use.
+    """
     # leaves: (L, 8, 8, 8) -> per-leaf (state, count)
     ls = leaves[:n_leaf].astype(np.int64)
     lc = np.ones_like(ls)

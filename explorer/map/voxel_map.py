@@ -20,11 +20,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from explorer.exceptions import InvalidInputError, TargetVolumeError
 from explorer.map import kernels as _kernels
+from explorer.map import tree as _tree
 from explorer.map.link_voxels import LinkVoxelizer
+from explorer.map.octree import count_region_leaves, count_region_leaves_dense
 from robots.poses import as_pose_fast
 
 # numba dispatchers are untyped; mypy's view of their __call__ is wrong
 K: Any = _kernels
+TREE: Any = _tree
 
 #: Largest number of voxels a target volume may hold (int64 keys stay exact far above).
 MAX_VOXELS = 1 << 42
@@ -35,10 +38,10 @@ MAX_TOP_BYTES = 256 << 20
 class State(IntEnum):
     """Voxel states of the Space-Sweeping algorithm."""
 
-    UNEXPLORED = _kernels.UNEXPLORED
-    EMPTY = _kernels.EMPTY
-    POSSIBLE_CONTACT = _kernels.POSSIBLE_CONTACT
-    CONTACT = _kernels.CONTACT
+    UNEXPLORED = _tree.UNEXPLORED
+    EMPTY = _tree.EMPTY
+    POSSIBLE_CONTACT = _tree.POSSIBLE_CONTACT
+    CONTACT = _tree.CONTACT
 
 
 @dataclass(frozen=True)
@@ -174,7 +177,7 @@ class VoxelMap:
         self._grid = grid
         self._shape = np.asarray(grid.shape, dtype=np.int64)
         self._origin = grid.origin_array
-        self._top = np.full(top_shape, K.code(K.UNEXPLORED), dtype=np.int32)
+        self._top = np.full(top_shape, TREE.code(TREE.UNEXPLORED), dtype=np.int32)
         self._mids = np.empty((0, 8, 8, 8), dtype=np.int32)
         self._leaves = np.empty((0, 8, 8, 8), dtype=np.uint8)
         self._mid_free = np.empty(0, dtype=np.int32)
@@ -297,7 +300,7 @@ class VoxelMap:
                 )
             emptied += e
             contact += c
-            if status != K.OVERFLOW:
+            if status != TREE.OVERFLOW:
                 return SweepResult(emptied, contact)
             self._grow_after_overflow()
 
@@ -305,19 +308,19 @@ class VoxelMap:
         """Write ``states`` (one per voxel, or one for all) into voxels ``ijk`` (n, 3)."""
         idx = self._checked_indices(ijk)
         st = np.broadcast_to(np.asarray(states, dtype=np.uint8), (len(idx),)).copy()
-        if np.any(st > K.CONTACT):
+        if np.any(st > TREE.CONTACT):
             raise InvalidInputError(f"states must be 0..3, got max {int(st.max())}")
-        while K.set_states(*self._pools(), idx, st) == K.OVERFLOW:
+        while TREE.set_states(*self._pools(), idx, st) == TREE.OVERFLOW:
             self._grow_after_overflow()
 
     def compact(self) -> None:
         """Merge uniform blocks (after bulk :meth:`set_states`)."""
-        K.collapse_all(*self._pools())
+        TREE.collapse_all(*self._pools())
 
     # -- queries -------------------------------------------------------------------
     def states_at(self, ijk: ArrayLike) -> NDArray[np.uint8]:
         """States of voxels ``ijk`` (n, 3), all inside the grid."""
-        return K.get_states(self._top, self._mids, self._leaves, self._checked_indices(ijk))
+        return TREE.get_states(self._top, self._mids, self._leaves, self._checked_indices(ijk))
 
     def states_at_points(self, points: ArrayLike) -> NDArray[np.uint8]:
         """State of the voxel holding each world point; Unexplored outside the grid."""
@@ -325,7 +328,7 @@ class VoxelMap:
         out = np.zeros(len(idx), dtype=np.uint8)
         ok = self._grid.in_grid(idx)
         if np.any(ok):
-            out[ok] = K.get_states(self._top, self._mids, self._leaves, idx[ok])
+            out[ok] = TREE.get_states(self._top, self._mids, self._leaves, idx[ok])
         return out
 
     def dense(self, lo: ArrayLike | None = None, hi: ArrayLike | None = None) -> NDArray[np.uint8]:
@@ -337,18 +340,18 @@ class VoxelMap:
         n = int(np.prod(hi_a - lo_a))
         if n > (1 << 31):
             raise TargetVolumeError(f"a dense copy of {n:.3g} voxels is too large")
-        return K.dense_box(self._top, self._mids, self._leaves, lo_a, hi_a)
+        return TREE.dense_box(self._top, self._mids, self._leaves, lo_a, hi_a)
 
     def explored_bounds(self) -> tuple[NDArray[np.int64], NDArray[np.int64]] | None:
         """Index bounds (lo, hi exclusive) of every voxel that is not Unexplored, or None."""
-        lo, hi = K.explored_bounds(self._top, self._mids, self._leaves)
+        lo, hi = TREE.explored_bounds(self._top, self._mids, self._leaves)
         if hi[0] <= 0:
             return None
         return np.minimum(lo, self._shape), np.minimum(hi, self._shape)
 
     def voxels_in_state(self, state: int) -> NDArray[np.int64]:
         """Indices (n, 3) of every voxel in ``state`` (Unexplored not allowed)."""
-        if state == K.UNEXPLORED:
+        if state == TREE.UNEXPLORED:
             raise InvalidInputError("listing Unexplored voxels would enumerate the target volume")
         bounds = self.explored_bounds()
         if bounds is None:
@@ -384,9 +387,10 @@ class VoxelMap:
         counts as Unexplored. Eight (four) children merge when all are leaves of
         one state.
         """
-        from explorer.map.octree import count_region_leaves
-
-        return count_region_leaves(self)
+        if self.grid.shape[2] == 1:
+            return count_region_leaves_dense(self.dense()[:, :, 0])
+        return count_region_leaves(self._top, self._mids, self._leaves, int(self._meta[0]),
+                                   int(self._meta[1]))
 
     def copy(self) -> VoxelMap:
         """Deep copy."""
@@ -395,3 +399,16 @@ class VoxelMap:
             {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in self.__dict__.items()}
         )
         return other
+
+
+def candidate_box(
+    grid: Grid, link: LinkVoxelizer, T: NDArray[np.float64], grow: float = 0.0
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Index bounds (lo, hi exclusive) of voxels whose centres may lie near the link."""
+    R, p = T[:3, :3], T[:3, 3]
+    c = link.world_center(R, p)
+    e = link.world_extent(R, grow) + grid.resolution
+    lo = np.floor((c - e - grid.origin_array) / grid.resolution - 0.5).astype(np.int64)
+    hi = np.ceil((c + e - grid.origin_array) / grid.resolution - 0.5).astype(np.int64) + 1
+    shape = np.asarray(grid.shape)
+    return np.clip(lo, 0, shape), np.clip(hi, 0, shape)

@@ -36,9 +36,9 @@ __all__ = [
 
 __getattr__, __dir__ = lazy_exports(__name__, {
     "DONE": "explorer.runtime.strategy:DONE",
-    "Done": "explorer.runtime.strategy:Done",
     "ENTRY_POINT_GROUP": "explorer.strategies.registry:ENTRY_POINT_GROUP",
     "STRATEGIES": "explorer.strategies.registry:STRATEGIES",
+    "Done": "explorer.runtime.strategy:Done",
     "Strategy": "explorer.runtime.strategy:Strategy",
     "StrategyContext": "explorer.runtime.strategy:StrategyContext",
     "Tick": "explorer.runtime.strategy:Tick",

@@ -25,8 +25,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from explorer.exceptions import InvalidInputError
-from explorer.map.link_voxels import LinkVoxelizer, candidate_box
-from explorer.map.voxel_map import State, VoxelMap
+from explorer.map.link_voxels import LinkVoxelizer
+from explorer.map.voxel_map import State, VoxelMap, candidate_box
 from explorer.sweeping.contact_model import FrictionCone, TorqueReading
 from explorer.sweeping.contact_sets import ContactSet, SetStatus, freeze, span_within
 from robots.poses import as_pose_fast, invert
