@@ -35,6 +35,7 @@ from planners import kernels as _kernels_module
 from planners.exceptions import OptionsError
 from robots.finger import FingerSpec
 from robots.kinematics import N_ARM, FingerArmKinematics, RigidBody
+from robots.kinematics import READY_Q as READY_POSE
 from robots.shapes import Box, Capsule, Cylinder, Shape, Sphere
 
 _kernels: Any = _kernels_module  # numba dispatchers are untyped
@@ -43,9 +44,9 @@ _kernels: Any = _kernels_module  # numba dispatchers are untyped
 LINK_ORDER: tuple[str, ...] = (
     *(f"panda_link{i}" for i in range(8)), FingerSpec.PROXIMAL, FingerSpec.DISTAL,
 )
-#: A configuration where the arm's collision model is clear of itself except on pairs that
-#: always touch; those pairs are not checked (MoveIt's "default" rule). [rad]
-READY_Q = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+#: The ready pose [rad] as an array (:data:`robots.kinematics.READY_Q`): the collision model is
+#: clear of itself there except on pairs that always touch; those pairs are not checked.
+READY_Q = np.array(READY_POSE)
 #: Links bolted to the base: they touch the table by construction and are not checked there.
 BASE_LINKS = ("panda_link0", "panda_link1")
 

@@ -24,6 +24,9 @@ from robots.urdf import ARM_JOINTS, FLANGE_LINK, panda_finger_urdf
 
 N_ARM = 7
 N_FINGER = 2
+#: The arm's ready pose [rad]: the episode starts here (the finger points straight down, its tip
+#: about 0.48 m above the table), and the collision model's always-touching pairs are found here.
+READY_Q: tuple[float, ...] = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
 
 
 @dataclass(frozen=True)

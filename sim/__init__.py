@@ -6,7 +6,6 @@ from sim.noise import NOISE_PRESETS, NoiseModel, worst_case_link_error
 from sim.objects import KINDS, PlacedObject, build_shape
 from sim.world import (
     CONTACT_PENETRATION_TOLERANCE,
-    READY_Q,
     Observation,
     RigidCollision,
     World,
@@ -17,7 +16,6 @@ __all__ = [
     "CONTACT_PENETRATION_TOLERANCE",
     "KINDS",
     "NOISE_PRESETS",
-    "READY_Q",
     "CommandError",
     "JointPath",
     "NoiseModel",

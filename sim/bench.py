@@ -15,10 +15,10 @@ from typing import Any
 import numpy as np
 
 from robots.finger import FingerSpec, deflection_angle
-from robots.kinematics import FingerArmKinematics
+from robots.kinematics import READY_Q, FingerArmKinematics
 from sim.control import JointPath
 from sim.noise import NoiseModel
-from sim.world import READY_Q, World, WorldOptions
+from sim.world import World, WorldOptions
 
 
 def run_sim_benchmark(seconds: float = 20.0, seed: int = 0) -> dict[str, Any]:

@@ -36,10 +36,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robots.finger import FingerSpec, deflection_angle
-from robots.kinematics import FingerArmKinematics
+from robots.kinematics import READY_Q, FingerArmKinematics
 from sim.control import JointPath
 from sim.noise import NoiseModel
-from sim.world import READY_Q, World, WorldOptions
+from sim.world import World, WorldOptions
 
 #: A manifold point of pybullet counts as touching within this distance [m]
 #: (pybullet keeps points up to its contact threshold, a few mm, before they touch).

@@ -24,14 +24,13 @@ import pybullet as pb
 from numpy.typing import NDArray
 
 from robots.finger import FingerSpec
+from robots.kinematics import READY_Q
 from robots.urdf import ARM_JOINTS, KNUCKLE_LINK, panda_finger_urdf
 from sim.control import JointPath, PathFollower
 from sim.exceptions import OptionsError
 from sim.noise import NoiseModel, UniformStream
 from sim.objects import PlacedObject, check_clear_of, create_object
 
-#: Arm start pose [rad]: the finger points straight down, tip about 0.48 m above the table.
-READY_Q: tuple[float, ...] = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
 #: Observed bound [m] on how far the distal link penetrates an object it presses on at
 #: the default settings, while the deflection is within the joint limits (measured
 #: about 0.03 mm; see tests/sim/test_world.py) and the force bends the joint: a force

@@ -1,7 +1,7 @@
 import numpy as np
 
+from robots.kinematics import READY_Q
 from sim.control import JointPath, PathFollower
-from sim.world import READY_Q
 
 Q0 = np.array(READY_Q)
 LO, HI = np.full(7, -3.0), np.full(7, 3.0)

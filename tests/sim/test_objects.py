@@ -3,8 +3,9 @@ import pybullet as pb
 import pytest
 
 from robots.finger import FingerSpec
+from robots.kinematics import READY_Q
 from sim.exceptions import ObjectPlacementError, ObjectSpecError
-from sim.world import READY_Q, World
+from sim.world import World
 
 
 def _specs(files):

@@ -16,9 +16,8 @@ from explorer.evaluation.intersection import (
 from explorer.evaluation.metrics import Solid
 from explorer.exceptions import InvalidInputError
 from robots.finger import FingerSpec
-from robots.kinematics import FingerArmKinematics
+from robots.kinematics import READY_Q, FingerArmKinematics
 from robots.shapes import Box, Cylinder
-from sim.world import READY_Q
 
 
 def _lines(centres, directions, half_length=0.03, episode=None) -> FaceLines:
