@@ -1,5 +1,7 @@
 """Must hold for every cost function; registry, CLI spec and validation."""
 
+import hashlib
+
 import numpy as np
 import pytest
 
@@ -101,3 +103,55 @@ def test_bad_cost_values_raise_naming_the_cost(planner, scene, start, goals, cos
         planner.plan(scene, start, goals, cost=cost,
                      options=PlannerOptions(planner="rrtstar", time_budget=0.3))
     assert err.value.cost == cost.name
+
+
+#: Distal-link centres [m] (finger pointing down) whose IK solutions seed the recorded batch:
+#: beside the object (frontier), over its open top shell, near it (clearance), above it, at
+#: the Unexplored slab and far off.
+_RECORDED_TARGETS = [(0.5, 0.036, 0.075), (0.536, 0.0, 0.07), (0.55, 0.0, 0.06),
+                     (0.5, 0.0, 0.11), (0.39, 0.0, 0.05), (0.45, -0.05, 0.03)]
+#: sha256 of the float64 bytes of the recorded batch's q, then of each cost's densities on
+#: it, recorded at b840001 (before narrowing/frontier shared a base class). A change to a
+#: cost's arithmetic shows here as a changed digest; a changed q digest means the batch
+#: itself moved (IK or the default finger), not the costs.
+_RECORDED_SHA256 = {
+    "q": "a1c012429853ebd95e3443be4488bd6691377382922f26b14e75a0a4f9cd5a6b",
+    "path_length": "8e50a375541f1046f8939daa8d1574a488708d072829f1a0c31054a3fbc222de",
+    "narrowing": "0ef740a7537c638afbcf28f0a873d62d7b3c57c4f5b930b43d4a38e273e2dc87",
+    "frontier": "65e1815c24b5c99ca2ac26444d78f1370a38762612c168282f1afa92f405157b",
+    "clearance": "7991e2de13e677fe2df26f71e552c0fdc9403a4d4dd789b8973113d7d9e95e7a",
+    "narrowing=5,frontier=1,clearance=2,path_length=1":
+        "f7ac7112488c07a90c14f7ef2140f20b0fe6be77b25704852d1b36e89284a779",
+}
+
+
+def _recorded_batch(planner, context) -> StateBatch:
+    """128 states: 16 seeded perturbations of each target's IK solution, 32 uniform ones."""
+    g = planner.geometry
+    down = g.distal_pose(READY_Q[None])[0]
+    seeds = []
+    for xyz in _RECORDED_TARGETS:
+        pose = down.copy()
+        pose[:3, 3] = xyz
+        seeds.append(planner.kinematics.ik(planner.kinematics.spec.DISTAL, pose, READY_Q).q)
+    rng = np.random.default_rng(7)
+    near = np.repeat(np.array(seeds), 16, axis=0) + rng.normal(0.0, 0.02, (96, 7))
+    return StateBatch(np.concatenate([near, rng.uniform(g.lower, g.upper, (32, 7))]), context)
+
+
+def _sha256(a: np.ndarray) -> str:
+    return hashlib.sha256(np.ascontiguousarray(a, dtype="<f8").tobytes()).hexdigest()
+
+
+def test_densities_are_bit_identical_to_the_recorded_ones(planner, context):
+    """Every built-in cost gives, to the bit, the densities recorded before the refactor."""
+    batch = _recorded_batch(planner, context)
+    got = {"q": _sha256(batch.q)}
+    for spec in list(_RECORDED_SHA256)[1:]:
+        cost = parse_cost(spec) if "=" in spec else make_cost(spec)
+        cost.bind(context)
+        d = cost.checked_density(batch)
+        if spec in ("narrowing", "frontier", "clearance"):  # the batch exercises each cost
+            assert 0 < np.count_nonzero(d < 1.0) < len(d), spec
+        got[spec] = _sha256(d)
+    assert got == _RECORDED_SHA256
