@@ -12,6 +12,7 @@ from planners.costs.registry import (
     make_cost,
     parse_cost,
 )
+from planners.costs.samples_in_mask import SamplesInMask
 from planners.costs.weighted import WeightedSum
 
 __all__ = [
@@ -22,6 +23,7 @@ __all__ = [
     "Frontier",
     "Narrowing",
     "PathLength",
+    "SamplesInMask",
     "StateBatch",
     "WeightedSum",
     "available_costs",

@@ -22,7 +22,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from planners.exceptions import CostValueError
+from planners.exceptions import CostValueError, OptionsError
 from planners.geometry import ArmGeometry
 from planners.map_view import MapSnapshot
 from planners.validity import ValidityChecker
@@ -50,6 +50,22 @@ class CostContext:
         f = checker.snapshot.frontier_mask()
         f.setflags(write=False)
         return cls(checker.geometry, checker.snapshot, checker, f)
+
+
+def positive_option(name: str, value: float, unit: str = "") -> float:
+    """``value`` as a float, checked ``> 0`` (NaN refused): a cost's argument.
+
+    Args:
+        name: the argument's name, for the error.
+        value: the value given.
+        unit: its unit for the error, e.g. ``"[m]"``.
+
+    Raises:
+        OptionsError: ``value`` is not a number > 0 (carries ``name`` and ``value``).
+    """
+    if not value > 0.0:
+        raise OptionsError(name, value, f"a number > 0 {unit}".rstrip())
+    return float(value)
 
 
 class StateBatch:

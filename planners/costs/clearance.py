@@ -7,7 +7,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from planners.costs.base import CostFunction, StateBatch
+from planners.costs.base import CostFunction, StateBatch, positive_option
 
 
 class Clearance(CostFunction):
@@ -18,14 +18,15 @@ class Clearance(CostFunction):
 
     Args:
         distance: clearance [m] beyond which there is no penalty.
+
+    Raises:
+        OptionsError: ``distance`` is not > 0.
     """
 
     name: ClassVar[str] = "clearance"
 
     def __init__(self, distance: float = 0.03) -> None:
-        if not distance > 0.0:
-            raise ValueError(f"distance must be > 0 [m], got {distance!r}")
-        self.distance = float(distance)
+        self.distance = positive_option("distance", distance, "[m]")
 
     def density(self, batch: StateBatch) -> NDArray[np.float64]:  # noqa: D102
         d = batch.rigid_clearance.min(axis=1)

@@ -7,10 +7,10 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from planners.costs.base import CostFunction, StateBatch
+from planners.costs.samples_in_mask import SamplesInMask
 
 
-class Frontier(CostFunction):
+class Frontier(SamplesInMask):
     """Density ``1 - min(1, n / saturation)``, ``n`` = distal samples in frontier voxels.
 
     Frontier voxels are Unexplored voxels face-adjacent to Empty ones: the distal
@@ -22,11 +22,6 @@ class Frontier(CostFunction):
 
     name: ClassVar[str] = "frontier"
 
-    def __init__(self, saturation: float = 8.0) -> None:
-        if not saturation > 0.0:
-            raise ValueError(f"saturation must be > 0, got {saturation!r}")
-        self.saturation = float(saturation)
-
-    def density(self, batch: StateBatch) -> NDArray[np.float64]:  # noqa: D102
-        n = batch.distal_count(self.context.frontier)
-        return 1.0 - np.minimum(1.0, n / self.saturation)
+    def mask(self) -> NDArray[np.bool_]:
+        """Frontier voxels (Unexplored next to Empty)."""
+        return self.context.frontier

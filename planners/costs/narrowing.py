@@ -7,10 +7,10 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from planners.costs.base import CostFunction, StateBatch
+from planners.costs.samples_in_mask import SamplesInMask
 
 
-class Narrowing(CostFunction):
+class Narrowing(SamplesInMask):
     """Density ``1 - min(1, n / saturation)``, ``n`` = distal samples in open-set voxels.
 
     Passing the compliant link through voxels of a contact set C is what narrows C
@@ -24,11 +24,6 @@ class Narrowing(CostFunction):
 
     name: ClassVar[str] = "narrowing"
 
-    def __init__(self, saturation: float = 8.0) -> None:
-        if not saturation > 0.0:
-            raise ValueError(f"saturation must be > 0, got {saturation!r}")
-        self.saturation = float(saturation)
-
-    def density(self, batch: StateBatch) -> NDArray[np.float64]:  # noqa: D102
-        n = batch.distal_count(self.context.snapshot.open_mask)
-        return 1.0 - np.minimum(1.0, n / self.saturation)
+    def mask(self) -> NDArray[np.bool_]:
+        """Voxels of open contact sets."""
+        return self.context.snapshot.open_mask

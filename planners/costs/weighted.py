@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planners.costs.base import CostContext, CostFunction, StateBatch
+from planners.exceptions import OptionsError
 
 
 class WeightedSum(CostFunction):
@@ -16,16 +17,20 @@ class WeightedSum(CostFunction):
 
     Args:
         terms: ``(weight, cost function)`` pairs; weights finite and >= 0.
+
+    Raises:
+        OptionsError: no term, or a weight that is not finite and >= 0.
     """
 
     name: ClassVar[str] = "weighted_sum"
 
     def __init__(self, terms: Sequence[tuple[float, CostFunction]]) -> None:
         if not terms:
-            raise ValueError("a weighted sum needs at least one term")
+            raise OptionsError("terms", terms, "at least one (weight, cost function) pair")
         for w, c in terms:
             if not (np.isfinite(w) and w >= 0.0):
-                raise ValueError(f"weight of {c.name!r} must be finite and >= 0, got {w!r}")
+                raise OptionsError(f"weight of {c.name or type(c).__name__}", w,
+                                   "a finite number >= 0")
         self.terms = tuple((float(w), c) for w, c in terms)
 
     def bind(self, context: CostContext) -> None:  # noqa: D102

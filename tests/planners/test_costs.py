@@ -6,14 +6,19 @@ import numpy as np
 import pytest
 
 from planners.costs import (
+    Clearance,
     CostContext,
     CostFunction,
+    Frontier,
+    Narrowing,
+    PathLength,
     StateBatch,
+    WeightedSum,
     available_costs,
     make_cost,
     parse_cost,
 )
-from planners.exceptions import CostSpecError, CostValueError, UnknownCostError
+from planners.exceptions import CostSpecError, CostValueError, OptionsError, UnknownCostError
 from planners.geometry import READY_Q
 from planners.planner import PlannerOptions
 
@@ -155,3 +160,21 @@ def test_densities_are_bit_identical_to_the_recorded_ones(planner, context):
             assert 0 < np.count_nonzero(d < 1.0) < len(d), spec
         got[spec] = _sha256(d)
     assert got == _RECORDED_SHA256
+
+
+@pytest.mark.parametrize(("build", "option", "value"), [
+    (lambda: Narrowing(saturation=0.0), "saturation", 0.0),
+    (lambda: Narrowing(saturation=float("nan")), "saturation", float("nan")),
+    (lambda: Frontier(saturation=-1.0), "saturation", -1.0),
+    (lambda: Clearance(distance=0.0), "distance", 0.0),
+    (lambda: Clearance(distance=-0.01), "distance", -0.01),
+    (lambda: WeightedSum([]), "terms", []),
+    (lambda: WeightedSum([(1.0, PathLength()), (-2.0, Frontier())]), "weight of frontier", -2.0),
+    (lambda: WeightedSum([(float("inf"), Clearance())]), "weight of clearance", float("inf")),
+])
+def test_bad_cost_arguments_raise_options_error_with_name_and_value(build, option, value):
+    with pytest.raises(OptionsError) as err:
+        build()
+    assert err.value.name == option
+    np.testing.assert_equal(err.value.value, value)  # NaN equals NaN here
+    assert option in str(err.value) and repr(err.value.value) in str(err.value)
