@@ -9,6 +9,7 @@ from planners.costs import (
     CostFunction,
     WeightedSum,
     available_costs,
+    check_cost,
     make_cost,
     parse_cost,
 )
@@ -57,6 +58,7 @@ __all__ = [
     "available_planners",
     "bench_planning",
     "candidate_poses",
+    "check_cost",
     "goal_configurations",
     "make_cost",
     "parse_cost",

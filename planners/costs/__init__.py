@@ -1,6 +1,7 @@
 """Cost functions: a batched-density base class, one class per file, a registry by name."""
 
 from planners.costs.base import CostContext, CostFunction, StateBatch
+from planners.costs.check import check_cost
 from planners.costs.clearance import Clearance
 from planners.costs.frontier import Frontier
 from planners.costs.narrowing import Narrowing
@@ -27,6 +28,7 @@ __all__ = [
     "StateBatch",
     "WeightedSum",
     "available_costs",
+    "check_cost",
     "cost_class",
     "make_cost",
     "parse_cost",
