@@ -1,5 +1,7 @@
 """The numba sweep kernels against the numpy reference: identical voxel sets."""
 
+import zlib
+
 import numpy as np
 import pytest
 
@@ -13,7 +15,8 @@ from tests.explorer.helpers import LINK_SHAPES, random_pose
 @pytest.mark.parametrize("name", sorted(LINK_SHAPES))
 @pytest.mark.parametrize("margin", [0.0, 0.0007])
 def test_kernel_matches_reference_on_random_poses(name, margin):
-    rng = np.random.default_rng(abs(hash((name, margin))) % 2**32)
+    # crc32, not hash(): str hashes change with PYTHONHASHSEED, and a failure must reproduce
+    rng = np.random.default_rng(zlib.crc32(f"{name} {margin!r}".encode()))
     link = LinkVoxelizer(LINK_SHAPES[name], 0.001, margin)
     vmap = VoxelMap.from_bounds([0, 0, 0], [0.08, 0.07, 0.09], 0.001)
     ref = DenseReferenceMap(vmap.grid)
