@@ -1,6 +1,5 @@
-"""Every notebook runs top to bottom (with small budgets)."""
+"""Every notebook runs top to bottom (with small budgets) and writes what it says."""
 
-import os
 from pathlib import Path
 
 import pytest
@@ -10,9 +9,22 @@ nbclient = pytest.importorskip("nbclient")
 
 NOTEBOOKS = sorted((Path(__file__).parents[1] / "notebooks").glob("*.ipynb"))
 
+#: Files each notebook's code writes in its working folder (paths relative to it).
+_EPISODE = ("episode.json", "map.npz", "map.png")  # explorer.evaluation.episodes.write_outputs
+WRITES = {
+    "01_quickstart": [f"runs/quickstart/{f}" for f in _EPISODE],
+    "02_custom_cost": [],
+    "03_free_space_and_grasps": [
+        f"runs/grasping/{f}"
+        for f in (*_EPISODE, "map.bt", "map.ot", "map.bound.ply", "map.surface.obj",
+                  "map.points.ply", "grasps.json", "grasps.png")
+    ],
+}
+
 
 def test_there_are_notebooks():
     assert len(NOTEBOOKS) >= 1
+    assert {p.stem for p in NOTEBOOKS} == set(WRITES)  # a new notebook says what it writes
 
 
 @pytest.mark.slow
@@ -33,4 +45,7 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
         if o.get("output_type") == "error"
     ]
     assert not errors
-    assert os.path.isdir(tmp_path)
+    # the notebook wrote what it says, in its working folder, and left nothing half-written
+    written = {p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*") if p.is_file()}
+    assert set(WRITES[path.stem]) <= written, sorted(written)
+    assert not [f for f in written if ".tmp" in Path(f).name], sorted(written)

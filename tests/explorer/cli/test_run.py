@@ -1,7 +1,6 @@
 """`explorer run`: files, determinism, bad flags, interruption."""
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -153,7 +152,9 @@ def test_an_interrupted_run_leaves_no_file(tmp_path):
     assert not out.exists() or not any(out.iterdir())
     leftovers = [p for p in tmp_path.rglob("*") if p.is_file()]
     assert leftovers == []
-    assert os.path.isdir(tmp_path)
+    # nothing half-made either: at most the empty --out folder, no temporary file or folder
+    left = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*"))
+    assert left in ([], ["out"]), left
 
 
 def test_the_summary_says_when_the_finger_sank_deeper_than_the_margin() -> None:
