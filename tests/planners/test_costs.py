@@ -21,6 +21,7 @@ from planners.costs import (
 from planners.exceptions import CostSpecError, CostValueError, OptionsError, UnknownCostError
 from planners.geometry import READY_Q
 from planners.planner import PlannerOptions
+from robots.kinematics import IkResult
 
 
 class NaNCost(CostFunction):
@@ -73,6 +74,34 @@ def test_narrowing_rewards_sweeping_the_open_set(context, goals):
     on_set = StateBatch(goals, context)  # pad/tip goals hold open-set voxels
     assert c.checked_density(far)[0] == 1.0
     assert c.checked_density(on_set).min() < 1.0
+
+
+def test_frontier_rewards_the_distal_link_in_frontier_voxels(planner, checker, context):
+    c = make_cost("frontier")
+    c.bind(context)
+    # beside the object's +y face, under its PossibleContact top: Unexplored voxels touching
+    # Empty ones there; READY_Q holds the finger above the target volume
+    on = _finger_down_at(planner, (0.5, 0.036, 0.075))
+    assert on.success and checker.is_valid(on.q)  # a state the planner may visit
+    batch = StateBatch(np.array([on.q, READY_Q]), context)
+    assert batch.distal_points[1, :, 2].min() > context.snapshot.upper[2]
+    n = batch.distal_count(context.frontier)
+    assert n[0] > 0 and n[1] == 0  # distal samples in frontier voxels
+    d = c.checked_density(batch)
+    assert d[0] < d[1]
+
+
+def test_clearance_penalises_rigid_links_near_non_empty_voxels(planner, checker, context):
+    c = make_cost("clearance")
+    c.bind(context)
+    # the finger down beside the object's +x face: the proximal link near its top shell
+    near = _finger_down_at(planner, (0.55, 0.0, 0.06))
+    assert near.success and checker.is_valid(near.q)
+    batch = StateBatch(np.array([near.q, READY_Q]), context)
+    gap = batch.rigid_clearance.min(axis=1)  # [m]
+    assert 0.0 < gap[0] < c.distance < gap[1]  # near: inside the margin; READY_Q: beyond it
+    d = c.checked_density(batch)
+    assert d[0] > d[1]
 
 
 def test_unknown_cost_lists_the_available_ones():
@@ -130,15 +159,17 @@ _RECORDED_SHA256 = {
 }
 
 
+def _finger_down_at(planner, xyz) -> IkResult:
+    """IK for the distal link's centre at ``xyz`` [m], pointing down as at READY_Q."""
+    pose = planner.geometry.distal_pose(READY_Q[None])[0]
+    pose[:3, 3] = xyz
+    return planner.kinematics.ik(planner.kinematics.spec.DISTAL, pose, READY_Q)
+
+
 def _recorded_batch(planner, context) -> StateBatch:
     """128 states: 16 seeded perturbations of each target's IK solution, 32 uniform ones."""
     g = planner.geometry
-    down = g.distal_pose(READY_Q[None])[0]
-    seeds = []
-    for xyz in _RECORDED_TARGETS:
-        pose = down.copy()
-        pose[:3, 3] = xyz
-        seeds.append(planner.kinematics.ik(planner.kinematics.spec.DISTAL, pose, READY_Q).q)
+    seeds = [_finger_down_at(planner, xyz).q for xyz in _RECORDED_TARGETS]
     rng = np.random.default_rng(7)
     near = np.repeat(np.array(seeds), 16, axis=0) + rng.normal(0.0, 0.02, (96, 7))
     return StateBatch(np.concatenate([near, rng.uniform(g.lower, g.upper, (32, 7))]), context)
