@@ -9,7 +9,7 @@ import pytest
 
 from planners.algorithms import PLANNERS, available_planners
 from planners.costs import parse_cost
-from planners.exceptions import NoValidGoalError, UnknownPlannerError
+from planners.exceptions import InvalidStateError, NoValidGoalError, UnknownPlannerError
 from planners.planner import PlannerOptions
 
 BUDGET = 0.4
@@ -67,8 +67,9 @@ def test_aliases(alias):
 
 def test_invalid_start_fails_fast(planner, scene, goals):
     t = time.perf_counter()
-    with pytest.raises(Exception, match="start state"):
+    with pytest.raises(InvalidStateError, match="start state") as err:
         planner.plan(scene, np.full(7, 10.0), goals)
+    assert err.value.role == "start" and "outside their limits" in err.value.reasons[0]
     assert time.perf_counter() - t < 1.0
 
 
