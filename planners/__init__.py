@@ -20,6 +20,7 @@ if TYPE_CHECKING:
         make_cost,
         parse_cost,
     )
+    from planners.costs.check import check_cost
     from planners.costs.registry import COSTS
     from planners.exceptions import (
         CostCheckError,
@@ -83,6 +84,7 @@ __all__ = [
     "available_planners",
     "bench_planning",
     "candidate_poses",
+    "check_cost",
     "cost_class",
     "goal_configurations",
     "make_cost",
@@ -125,6 +127,7 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "available_planners": "planners.algorithms:available_planners",
     "bench_planning": "planners.bench:bench_planning",
     "candidate_poses": "planners.goals:candidate_poses",
+    "check_cost": "planners.costs.check:check_cost",
     "cost_class": "planners.costs:cost_class",
     "goal_configurations": "planners.goals:goal_configurations",
     "make_cost": "planners.costs:make_cost",

@@ -1,6 +1,7 @@
 """Cost functions: a batched-density base class, one class per file, a registry by name."""
 
 from planners.costs.base import CostContext, CostFunction, StateBatch
+from planners.costs.check import check_cost
 from planners.costs.clearance import Clearance
 from planners.costs.frontier import Frontier
 from planners.costs.narrowing import Narrowing
@@ -12,6 +13,7 @@ from planners.costs.registry import (
     make_cost,
     parse_cost,
 )
+from planners.costs.samples_in_mask import SamplesInMask
 from planners.costs.weighted import WeightedSum
 
 __all__ = [
@@ -22,9 +24,11 @@ __all__ = [
     "Frontier",
     "Narrowing",
     "PathLength",
+    "SamplesInMask",
     "StateBatch",
     "WeightedSum",
     "available_costs",
+    "check_cost",
     "cost_class",
     "make_cost",
     "parse_cost",
