@@ -4,10 +4,11 @@ The rigid bodies (the arm and the proximal finger link) are
 :class:`~planners.geometry.ArmGeometry`'s sphere covers (each a superset of its
 body), and the table rule is its :attr:`~planners.geometry.ArmGeometry.rigid_above_table`:
 the same model the validity checker holds to the voxel map
-(:mod:`planners.validity`). This module asks it about other obstacles: an
-axis-aligned box known to hold the object (:class:`BoxClearance`, which the
-scripted probes keep the rigid bodies out of) and any signed-distance function
-(:func:`rigid_gap`, which the planar strategy scores arm configurations with).
+(:mod:`planners.validity`). This module asks the same bodies about other obstacles:
+an axis-aligned box known to hold the object (:class:`BoxClearance`, which the
+probes keep the rigid bodies out of; each body by its oriented bounding box, exact
+against a box) and any signed-distance function (:func:`rigid_gap`, by the sphere
+covers, which the planar strategy scores arm configurations with).
 """
 
 from __future__ import annotations
@@ -22,18 +23,21 @@ from planners import kernels as _kernels_module
 from planners.geometry import ArmGeometry
 
 _kernels: Any = _kernels_module  # numba dispatchers are untyped
-_NO_FIELD = (np.zeros(3), 1.0, np.zeros((1, 1, 1)))
 
 
 class BoxClearance:
-    """Whether every rigid body keeps ``clearance`` [m] from a box and from the table.
+    """Whether every rigid body keeps ``clearance`` [m] out of a box and above the table.
 
-    A sphere of the cover is clear when its centre is farther than its radius plus
-    ``clearance`` from the box ``lo``..``hi`` [m], and (for the spheres the table rule
-    checks) its lowest point at least ``clearance`` above ``table_z`` [m].
+    Each rigid body of the arm model is tested through its oriented bounding box (the
+    bounds of its shape at its pose, which contain the body) against the box
+    ``lo``..``hi`` grown by ``clearance`` on every side, by the separating-axis
+    theorem: exact for those boxes, where a sphere cover would be loose (a body's box
+    is exact for the proximal link and tight for the Panda's capped cylinders along
+    the axes of the object's box, which is where the probes approach). The bodies
+    the table rule checks keep their lowest corner ``clearance`` above ``table_z``.
 
     Args:
-        geometry: the arm's covers.
+        geometry: the arm model (its bodies and table rule).
         lo, hi: corners [m] of the box (world).
         clearance: the gap [m] to keep.
         table_z: height [m] of the table top.
@@ -42,32 +46,77 @@ class BoxClearance:
     def __init__(self, geometry: ArmGeometry, lo: ArrayLike, hi: ArrayLike, clearance: float,
                  table_z: float = 0.0) -> None:
         self.geometry = geometry
-        self.box = np.ascontiguousarray([np.asarray(lo, dtype=np.float64).reshape(3),
-                                         np.asarray(hi, dtype=np.float64).reshape(3)])
+        lo_a = np.asarray(lo, dtype=np.float64).reshape(3)
+        hi_a = np.asarray(hi, dtype=np.float64).reshape(3)
         self.clearance = float(clearance)
-        self.table_z = float(table_z)
-        self._need = np.ascontiguousarray(geometry.rigid.radius + self.clearance)
+        self._bodies = geometry.bodies
+        bounds = [b.shape.local_bounds() for b in self._bodies]
+        self._obbs = [(0.5 * (a + b), 0.5 * (b - a)) for a, b in bounds]
+        self._centres = np.array([c for c, _ in self._obbs])
+        self._halves = np.array([h for _, h in self._obbs])
+        self._table_mask = geometry.body_above_table
+        # the object's box grown by the clearance, and the lowest height allowed
+        self._box_centre = 0.5 * (hi_a + lo_a)
+        self._box_half = 0.5 * (hi_a - lo_a) + self.clearance
+        self._zmin = float(table_z) + self.clearance
 
     def rigid_ok(self, q: ArrayLike) -> bool:
         """Whether every rigid body keeps the clearance at arm angles ``q`` (7,) [rad].
 
         Compiled; :meth:`rigid_ok_reference` is its numpy twin.
         """
-        g = self.geometry
-        frames = np.ascontiguousarray(g.joint_frames(np.asarray(q, dtype=np.float64)[None]))
-        ok = np.ones(1, dtype=bool)
-        _kernels.spheres_clear(frames, g.rigid.joint, g.rigid.center, self._need,
-                               g.rigid_above_table, self.table_z, *_NO_FIELD, self.box, ok)
-        return bool(ok[0])
+        poses = np.asarray(self.geometry.kinematics.rigid_body_poses(q, self._bodies))
+        return bool(_kernels.boxes_clear(poses, self._centres, self._halves, self._table_mask,
+                                         self._box_centre, self._box_half, self._zmin))
 
     def rigid_ok_reference(self, q: ArrayLike) -> bool:
         """:meth:`rigid_ok` in numpy."""
-        g = self.geometry
-        c = g.rigid.world(g.joint_frames_reference(np.asarray(q, dtype=np.float64)[None]))[0]
-        lo, hi = self.box
-        d = np.linalg.norm(np.maximum(np.maximum(lo - c, c - hi), 0.0), axis=1)
-        table = (c[:, 2] - self._need >= self.table_z) | ~g.rigid_above_table
-        return bool(np.all(d > self._need) and np.all(table))
+        poses = self.geometry.kinematics.rigid_body_poses(q, self._bodies)
+        for T, (centre, half), check_table in zip(poses, self._obbs, self._table_mask,
+                                                  strict=True):
+            R = T[:3, :3]
+            c = R @ centre + T[:3, 3]
+            if check_table and c[2] - float(np.abs(R[2]) @ half) < self._zmin:
+                return False
+            if obb_overlaps_aabb_reference(c, R, half, self._box_centre, self._box_half):
+                return False
+        return True
+
+
+def obb_overlaps_aabb(c: ArrayLike, R: ArrayLike, h: ArrayLike, cb: ArrayLike,
+                      hb: ArrayLike) -> bool:
+    """Whether an oriented box meets an axis-aligned one (separating-axis test).
+
+    Compiled; :func:`obb_overlaps_aabb_reference` is its numpy twin.
+    """
+    args = (np.asarray(v, dtype=np.float64) for v in (c, R, h, cb, hb))
+    return bool(_kernels.obb_overlaps_aabb(*args))
+
+
+def obb_overlaps_aabb_reference(
+    c: NDArray[np.float64], R: NDArray[np.float64], h: NDArray[np.float64],
+    cb: NDArray[np.float64], hb: NDArray[np.float64],
+) -> bool:
+    """Whether an oriented box meets an axis-aligned one (separating-axis test).
+
+    The oriented box has centre ``c`` [m], axes the columns of ``R`` and half
+    sizes ``h`` [m]; the axis-aligned box centre ``cb`` and half sizes ``hb`` [m].
+    """
+    t = c - cb
+    A = np.abs(R) + 1e-12
+    if np.any(np.abs(t) > hb + A @ h):  # world axes
+        return False
+    if np.any(np.abs(t @ R) > hb @ A + h):  # the box's axes
+        return False
+    for i in range(3):  # cross products of world axis i and box axis j
+        for j in range(3):
+            i1, i2 = (i + 1) % 3, (i + 2) % 3
+            j1, j2 = (j + 1) % 3, (j + 2) % 3
+            ra = hb[i1] * A[i2, j] + hb[i2] * A[i1, j]
+            rb = h[j1] * A[i, j2] + h[j2] * A[i, j1]
+            if abs(t[i2] * R[i1, j] - t[i1] * R[i2, j]) > ra + rb:
+                return False
+    return True
 
 
 def rigid_gap(geometry: ArmGeometry, q: ArrayLike,

@@ -165,6 +165,8 @@ class ArmGeometry:
         #: bolted to the base (:data:`BASE_LINKS`), which stand on it by construction
         self.rigid_above_table = ~np.isin(self.rigid.link,
                                           [LINK_ORDER.index(b) for b in BASE_LINKS])
+        #: the same rule for :attr:`bodies`
+        self.body_above_table = np.array([b.link not in BASE_LINKS for b in self.bodies])
         #: spheres covering the compliant distal link
         self.distal = _concat([(j, c @ T[:3, :3].T + T[:3, 3], r, distal_link)])
         self.distal_joint = j

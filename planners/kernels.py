@@ -1,7 +1,8 @@
 """Compiled (numba) hot loops of the validity checks; numpy references live beside their callers.
 
 ``min_capsule_gap`` is :meth:`planners.geometry.ArmGeometry.capsule_gaps` followed by a
-minimum over pairs; ``tests/planners/test_geometry.py`` checks that they agree.
+minimum over pairs; ``tests/planners/test_geometry.py`` checks that they agree. The
+oriented-box tests' numpy twins are :mod:`planners.clearance`'s.
 """
 
 from __future__ import annotations
@@ -103,27 +104,15 @@ def _field_lb(x, y, z, origin, cell, D):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True)
-def _box_distance(x, y, z, lo, hi):  # pragma: no cover - compiled
-    """Distance [m] from a point to the axis-aligned box ``lo``..``hi`` (0 inside)."""
-    dx = max(lo[0] - x, 0.0, x - hi[0])
-    dy = max(lo[1] - y, 0.0, y - hi[1])
-    dz = max(lo[2] - z, 0.0, z - hi[2])
-    return np.sqrt(dx * dx + dy * dy + dz * dz)
-
-
-@nb.njit(cache=True)
 def spheres_clear(frames, joint, center, need, table_check, table_z, origin, cell, D,
-                  box, ok):  # pragma: no cover - compiled
-    """Clear ``ok[s]`` when a sphere of state s comes within ``need`` of the obstacle.
+                  ok):  # pragma: no cover - compiled
+    """Clear ``ok[s]`` when a sphere of state s is within ``need`` of a blocked cell.
 
-    The obstacle is the blocked cells of distance field ``D`` (origin, cell), or, when
-    ``box`` (2, 3) is not empty, that axis-aligned box. Also where ``table_check``
-    and the sphere dips below ``table_z`` (see :mod:`planners.validity` and
-    :mod:`planners.clearance`).
+    Also where ``table_check`` and the sphere dips below ``table_z``
+    (see :mod:`planners.validity`).
     """
     n = frames.shape[0]
     m = joint.shape[0]
-    use_box = box.shape[0] == 2
     for s in range(n):
         if not ok[s]:
             continue
@@ -135,13 +124,61 @@ def spheres_clear(frames, joint, center, need, table_check, table_z, origin, cel
             if table_check[c] and z - need[c] < table_z:
                 ok[s] = False
                 break
-            if use_box:
-                d = _box_distance(x, y, z, box[0], box[1])
-            else:
-                d = _field_lb(x, y, z, origin, cell, D)
-            if d <= need[c]:
+            if _field_lb(x, y, z, origin, cell, D) <= need[c]:
                 ok[s] = False
                 break
+
+
+@nb.njit(cache=True)
+def obb_overlaps_aabb(c, R, h, cb, hb):  # pragma: no cover - compiled
+    """Whether an oriented box meets an axis-aligned one: the separating-axis test.
+
+    The oriented box has centre ``c``, axes the columns of ``R``, half sizes ``h``;
+    the axis-aligned box centre ``cb`` and half sizes ``hb``.
+    """
+    t0, t1, t2 = c[0] - cb[0], c[1] - cb[1], c[2] - cb[2]
+    t = (t0, t1, t2)
+    A = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            A[i, j] = abs(R[i, j]) + 1e-12
+    for i in range(3):  # world axes
+        if abs(t[i]) > hb[i] + A[i, 0] * h[0] + A[i, 1] * h[1] + A[i, 2] * h[2]:
+            return False
+    for j in range(3):  # the box's axes
+        tr = t0 * R[0, j] + t1 * R[1, j] + t2 * R[2, j]
+        if abs(tr) > hb[0] * A[0, j] + hb[1] * A[1, j] + hb[2] * A[2, j] + h[j]:
+            return False
+    for i in range(3):  # cross products of world axis i and box axis j
+        for j in range(3):
+            i1, i2 = (i + 1) % 3, (i + 2) % 3
+            j1, j2 = (j + 1) % 3, (j + 2) % 3
+            ra = hb[i1] * A[i2, j] + hb[i2] * A[i1, j]
+            rb = h[j1] * A[i, j2] + h[j2] * A[i, j1]
+            if abs(t[i2] * R[i1, j] - t[i1] * R[i2, j]) > ra + rb:
+                return False
+    return True
+
+
+@nb.njit(cache=True)
+def boxes_clear(poses, centres, halves, table_mask, cb, hb, zmin):  # pragma: no cover
+    """Every oriented body box above ``zmin`` (where masked) and clear of the box."""
+    c = np.empty(3)
+    R = np.empty((3, 3))
+    for b in range(poses.shape[0]):
+        for i in range(3):
+            for j in range(3):
+                R[i, j] = poses[b, i, j]
+            c[i] = (poses[b, i, 0] * centres[b, 0] + poses[b, i, 1] * centres[b, 1]
+                    + poses[b, i, 2] * centres[b, 2] + poses[b, i, 3])
+        if table_mask[b]:
+            down = (abs(R[2, 0]) * halves[b, 0] + abs(R[2, 1]) * halves[b, 1]
+                    + abs(R[2, 2]) * halves[b, 2])
+            if c[2] - down < zmin:
+                return False
+        if obb_overlaps_aabb(c, R, halves[b], cb, hb):
+            return False
+    return True
 
 
 @nb.njit(cache=True)

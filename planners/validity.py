@@ -47,8 +47,6 @@ from planners.geometry import LINK_ORDER, ArmGeometry
 from planners.map_view import CONTACT, EMPTY, MapSnapshot
 
 _kernels: Any = _kernels_module  # numba dispatchers are untyped
-#: the kernels' "no box": the obstacle is the distance field
-_NO_BOX = np.empty((0, 3))
 
 
 @dataclass(frozen=True)
@@ -200,10 +198,10 @@ class ValidityChecker:
         rf, cf = self.rigid_field, self.contact_field
         _kernels.spheres_clear(frames, g.rigid.joint, g.rigid.center, self._rigid_need,
                                self._table_rigid, self._table_z, rf.origin, rf.cell,
-                               rf.distance, _NO_BOX, ok)
+                               rf.distance, ok)
         _kernels.spheres_clear(frames, g.distal.joint, g.distal.center, self._distal_need,
                                self._table_distal, self._table_z, cf.origin, cf.cell,
-                               cf.distance, _NO_BOX, ok)
+                               cf.distance, ok)
         if ok.any():
             idx = np.flatnonzero(ok)
             gap = g.self_collision_gap(frames[idx])

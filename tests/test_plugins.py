@@ -108,8 +108,8 @@ def test_a_strategy_of_your_own_loads_by_module_class_and_passes_check_strategy(
 
 
 def test_the_command_line_runs_a_strategy_of_your_own(user_folder):
-    r = subprocess.run([sys.executable, "-m", "explorer.cli", "run", "--strategy", "my_strategy:Hover",
-                        "--budget", "3", "--quiet", "--out", "out"], cwd=user_folder,
+    argv = ["run", "--strategy", "my_strategy:Hover", "--budget", "3", "--quiet", "--out", "out"]
+    r = subprocess.run([sys.executable, "-m", "explorer.cli", *argv], cwd=user_folder,
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     episode = json.loads((user_folder / "out" / "episode.json").read_text())
@@ -125,23 +125,25 @@ def test_a_planner_of_your_own_loads_by_module_attr(user_folder):
 
 
 def test_a_strategy_that_breaks_the_rules_fails_check_strategy_with_every_reason(user_folder):
-    bad = STRATEGY_FILE.replace("return JointPath(ik.q[None, :], max_velocity=ctx.max_joint_velocity)",
-                                "return ik.q")
+    path = "return JointPath(ik.q[None, :], max_velocity=ctx.max_joint_velocity)"
+    bad = STRATEGY_FILE.replace(path, "return ik.q")
     (user_folder / "bad_strategy.py").write_text(bad)
     with pytest.raises(StrategyCheckError, match="not a JointPath, None or DONE"):
         check_strategy("bad_strategy:Hover", budget=1.0)
 
 
 def test_a_cost_that_goes_negative_fails_check_cost(user_folder):
-    (user_folder / "neg_cost.py").write_text(COST_FILE.replace("return 1.0 / (1.0 + ", "return -1.0 / (1.0 + "))
-    with pytest.raises(CostCheckError, match="negative|>= 0"):
+    negative = COST_FILE.replace("return 1.0 / (1.0 + ", "return -1.0 / (1.0 + ")
+    (user_folder / "neg_cost.py").write_text(negative)
+    with pytest.raises(CostCheckError, match=r"negative|>= 0"):
         check_cost("neg_cost:Height")
 
 
 @pytest.mark.parametrize(("lookup", "error", "kind", "wrong", "right"), [
     (make_strategy, UnknownStrategyError, "strategy", "scriptd", "scripted"),
     (parse_cost, UnknownCostError, "cost function", "narowing", "narrowing"),
-    (lambda name: PlannerOptions(planner=name), UnknownPlannerError, "planner", "rrtstr", "rrtstar"),
+    (lambda name: PlannerOptions(planner=name), UnknownPlannerError, "planner", "rrtstr",
+     "rrtstar"),
 ])
 def test_a_misspelled_name_gets_one_line_with_the_closest_name(lookup, error, kind, wrong, right):
     with pytest.raises(error) as err:

@@ -49,8 +49,11 @@ def _bench(args: argparse.Namespace) -> int:
 
         result = bench_batch(seed=args.seed, progress=_progress)
     else:
+        from planners.algorithms import algorithm
         from planners.bench import bench_planning
+        from planners.costs import parse_cost
 
+        algorithm(args.planner), parse_cost(args.cost)  # a bad name fails before any output
         _progress(f"planning queries with {args.planner} and cost {args.cost}")
         result = bench_planning(planner=args.planner, cost=args.cost, seed=max(1, args.seed))
         result["benchmark"] = "planning"

@@ -1,10 +1,16 @@
-"""The arm's clearance from a box and from any obstacle: one sphere model, conservative."""
+"""The arm's clearance from a box and from any obstacle: one arm model, always conservative."""
 
 import numpy as np
 import pytest
 
-from planners.clearance import BoxClearance, rigid_gap
+from planners.clearance import (
+    BoxClearance,
+    obb_overlaps_aabb,
+    obb_overlaps_aabb_reference,
+    rigid_gap,
+)
 from planners.geometry import volume_samples
+from robots.poses import random_rotation
 
 LO, HI = np.array([0.45, -0.05, 0.0]), np.array([0.55, 0.05, 0.1])
 
@@ -78,3 +84,27 @@ def test_rigid_gap_is_a_lower_bound_on_the_exact_gap(planner, body_samples):
         gap = rigid_gap(planner.geometry, q, _box_distance, table_z=-1.0)
         exact = min(_box_distance(p).min() for p in _world_points(planner, bodies, samples, q))
         assert gap <= exact + 1e-12
+
+
+def test_the_oriented_box_test_never_misses_an_overlap():
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        R = random_rotation(rng)
+        c, h = rng.uniform(-0.2, 0.2, 3), rng.uniform(0.01, 0.08, 3)
+        hb = rng.uniform(0.01, 0.08, 3)
+        pts = rng.uniform(-1.0, 1.0, (2000, 3)) * h @ R.T + c
+        if np.any(np.all(np.abs(pts) <= hb, axis=1)):
+            assert obb_overlaps_aabb(c, R, h, np.zeros(3), hb)
+
+
+def test_the_compiled_oriented_box_test_agrees_with_its_numpy_twin():
+    rng = np.random.default_rng(4)
+    hits = 0
+    for _ in range(3000):
+        R = random_rotation(rng) if rng.uniform() < 0.8 else np.eye(3)
+        c, h = rng.uniform(-0.15, 0.15, 3), rng.uniform(0.005, 0.08, 3)
+        cb, hb = rng.uniform(-0.05, 0.05, 3), rng.uniform(0.01, 0.08, 3)
+        fast = obb_overlaps_aabb(c, R, h, cb, hb)
+        assert fast == obb_overlaps_aabb_reference(c, R, h, cb, hb)
+        hits += fast
+    assert 300 < hits < 2700  # both outcomes are exercised
