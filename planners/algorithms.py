@@ -74,15 +74,9 @@ PLANNERS: Registry[Algorithm] = Registry(
 )
 
 
-def algorithm(name: str) -> Algorithm:
-    """The planner registered as ``name``, ``module:attr`` or entry point (see :data:`PLANNERS`).
-
-    Raises:
-        UnknownPlannerError: unknown name (lists the available ones); ``rrt`` says why not.
-    """
-    return PLANNERS.load(name)
-
-
-def available_planners() -> list[str]:
-    """Names of the registered and installed planners, sorted."""
-    return PLANNERS.names()
+#: The planner registered as a name, ``module:attr`` or entry point
+#: (:class:`~planners.exceptions.UnknownPlannerError` lists what is available; ``rrt``
+#: says why it is refused).
+algorithm = PLANNERS.load
+#: Names of the registered and installed planners, sorted.
+available_planners = PLANNERS.names

@@ -108,15 +108,12 @@ def obb_overlaps_aabb_reference(
         return False
     if np.any(np.abs(t @ R) > hb @ A + h):  # the box's axes
         return False
-    for i in range(3):  # cross products of world axis i and box axis j
-        for j in range(3):
-            i1, i2 = (i + 1) % 3, (i + 2) % 3
-            j1, j2 = (j + 1) % 3, (j + 2) % 3
-            ra = hb[i1] * A[i2, j] + hb[i2] * A[i1, j]
-            rb = h[j1] * A[i, j2] + h[j2] * A[i, j1]
-            if abs(t[i2] * R[i1, j] - t[i1] * R[i2, j]) > ra + rb:
-                return False
-    return True
+    # the cross products of world axis i and box axis j, all nine at once
+    i, j = np.arange(3)[:, None], np.arange(3)[None, :]
+    i1, i2, j1, j2 = (i + 1) % 3, (i + 2) % 3, (j + 1) % 3, (j + 2) % 3
+    ra = hb[i1] * A[i2, j] + hb[i2] * A[i1, j]
+    rb = h[j1] * A[i, j2] + h[j2] * A[i, j1]
+    return not bool(np.any(np.abs(t[i2] * R[i1, j] - t[i1] * R[i2, j]) > ra + rb))
 
 
 def rigid_gap(geometry: ArmGeometry, q: ArrayLike,

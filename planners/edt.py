@@ -42,34 +42,28 @@ def _edt_1d(f, d, v, z):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True)
+def _pass_along_first_axis(g, f, d, v, z):  # pragma: no cover - compiled
+    """One separable pass: the 1-D transform along axis 0 of every line of ``g`` (in place)."""
+    n, ny, nz = g.shape
+    for j in range(ny):
+        for k in range(nz):
+            for i in range(n):
+                f[i] = g[i, j, k]
+            _edt_1d(f[:n], d[:n], v, z)
+            for i in range(n):
+                g[i, j, k] = d[i]
+
+
+@nb.njit(cache=True)
 def _squared_edt(g):  # pragma: no cover - compiled
-    nx, ny, nz = g.shape
-    m = max(nx, ny, nz)
+    m = max(g.shape[0], g.shape[1], g.shape[2])
     f = np.empty(m)
     d = np.empty(m)
     v = np.empty(m, dtype=np.int64)
     z = np.empty(m + 1)
-    for j in range(ny):
-        for k in range(nz):
-            for i in range(nx):
-                f[i] = g[i, j, k]
-            _edt_1d(f[:nx], d[:nx], v, z)
-            for i in range(nx):
-                g[i, j, k] = d[i]
-    for i in range(nx):
-        for k in range(nz):
-            for j in range(ny):
-                f[j] = g[i, j, k]
-            _edt_1d(f[:ny], d[:ny], v, z)
-            for j in range(ny):
-                g[i, j, k] = d[j]
-    for i in range(nx):
-        for j in range(ny):
-            for k in range(nz):
-                f[k] = g[i, j, k]
-            _edt_1d(f[:nz], d[:nz], v, z)
-            for k in range(nz):
-                g[i, j, k] = d[k]
+    _pass_along_first_axis(g, f, d, v, z)  # along x,
+    _pass_along_first_axis(g.transpose((1, 0, 2)), f, d, v, z)  # then y (a view of g),
+    _pass_along_first_axis(g.transpose((2, 1, 0)), f, d, v, z)  # then z
     return g
 
 

@@ -30,7 +30,7 @@ import sys
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Generic, TypeVar
+from typing import Any, Generic, TypeVar
 
 T = TypeVar("T")
 
@@ -110,6 +110,17 @@ class PluginSpec:
         if not isinstance(ep, str):
             ep = f"{getattr(ep, '__module__', '?')}:{getattr(ep, '__qualname__', repr(ep))}"
         return {"name": self.name, "entry_point": ep}
+
+
+def subclass_of(base: type) -> Callable[[str, object], Any]:
+    """A registry's ``adapt`` for plug-ins that are subclasses of ``base`` (costs, strategies)."""
+
+    def adapt(name: str, obj: object) -> type:
+        if not (isinstance(obj, type) and issubclass(obj, base)):
+            raise TypeError(f"{obj!r} is not a {base.__name__} subclass")
+        return obj
+
+    return adapt
 
 
 def import_attr(ref: str) -> object:
@@ -242,3 +253,12 @@ class Registry(Generic[T]):
             return self._adapt(label, obj)
         except TypeError as exc:
             raise self._fail(name, str(exc)) from exc
+
+    def make(self, name: str, *args: Any, **kwargs: Any) -> Any:
+        """``load(name)(*args, **kwargs)``: a new plug-in instance (classes) or result (factories).
+
+        Raises:
+            UnknownPluginError: as :meth:`load`.
+        """
+        obj: Any = self.load(name)
+        return obj(*args, **kwargs)

@@ -38,8 +38,8 @@ from typing import ClassVar
 import numpy as np
 
 from explorer.runtime.strategy import DONE, Done, Strategy, StrategyContext, Tick
-from explorer.strategies.layouts import ProbeSequence, finger_section, object_box, probe_variants
-from explorer.strategies.probes import ProbeExecutor, ProbeOptions
+from explorer.strategies.layouts import ProbeSequence, finger_section, probe_variants, start_probes
+from explorer.strategies.probes import ProbeOptions
 from explorer.strategies.sites import Z_AXIS, Site
 from explorer.sweeping.sweeper import Sweeper
 from robots.hand import panda_hand_geometry
@@ -101,9 +101,8 @@ class GraspPrepStrategy(Strategy):
     def reset(self, ctx: StrategyContext, obs: Observation) -> None:  # noqa: D102
         o = self.options
         self._ctx = ctx
-        self._lo, self._hi = object_box(ctx, o.target_margin)
-        self.probes = ProbeExecutor(o)
-        self.probes.reset(ctx, obs, self._lo, self._hi)
+        self.probes = start_probes(ctx, obs, o, o.target_margin)
+        self._lo, self._hi = self.probes.lo, self.probes.hi
         self.sequence = ProbeSequence(self.sites(), probe_variants(o.roll, o.side)[: o.variants])
 
     def closing_axis(self) -> int:

@@ -21,9 +21,10 @@ from numpy.typing import NDArray
 
 from explorer.runtime.options import Options
 from explorer.runtime.strategy import StrategyContext
-from explorer.strategies.probes import ProbeExecutor
+from explorer.strategies.probes import ProbeExecutor, ProbeOptions
 from explorer.strategies.sites import Z_AXIS, Segment, Site, Variant
 from robots.finger import FingerSpec
+from sim.world import Observation
 
 #: Faces of the object's box: name -> (world axis, sign of the outward normal).
 FACES: dict[str, tuple[int, float]] = {
@@ -80,6 +81,15 @@ def object_box(ctx: StrategyContext, target_margin: float
     hi = np.asarray(ctx.target_hi, dtype=np.float64) - target_margin
     lo[2] = max(float(ctx.target_lo[2]), ctx.table_z)
     return lo, hi
+
+
+def start_probes(ctx: StrategyContext, obs: Observation, options: ProbeOptions,
+                 target_margin: float) -> ProbeExecutor:
+    """A probe executor started for an episode, on the box :func:`object_box` gives."""
+    lo, hi = object_box(ctx, target_margin)
+    probes = ProbeExecutor(options)
+    probes.reset(ctx, obs, lo, hi)
+    return probes
 
 
 def fractions(n: int) -> list[float]:

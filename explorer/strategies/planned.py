@@ -51,8 +51,7 @@ from numpy.typing import NDArray
 
 from explorer.runtime.planning_view import SweeperMapView
 from explorer.runtime.strategy import Strategy, StrategyContext, Tick
-from explorer.strategies.layouts import face_sites, object_box, probe_variants
-from explorer.strategies.probes import ProbeExecutor
+from explorer.strategies.layouts import face_sites, probe_variants, start_probes
 from explorer.strategies.scripted import ScriptedOptions
 from explorer.strategies.sites import Z_AXIS, Segment, Site, Variant
 from explorer.sweeping.contact_sets import SetStatus
@@ -147,9 +146,8 @@ class PlannedStrategy(Strategy):
     def reset(self, ctx: StrategyContext, obs: Observation) -> None:  # noqa: D102
         o = self.options
         self._ctx = ctx
-        self._lo, self._hi = object_box(ctx, o.target_margin)
-        self.probes = ProbeExecutor(o)
-        self.probes.reset(ctx, obs, self._lo, self._hi)
+        self.probes = start_probes(ctx, obs, o, o.target_margin)
+        self._lo, self._hi = self.probes.lo, self.probes.hi
         self._sites_list = face_sites(self._lo, self._hi, o)
         if self._planner is None or self._planner.kinematics is not ctx.kinematics:
             self._planner = JointSpacePlanner(ctx.kinematics)

@@ -12,15 +12,9 @@ from typing import Any
 
 from explorer.exceptions import UnknownStrategyError
 from explorer.runtime.strategy import Strategy
-from planners.plugins import Registry
+from planners.plugins import Registry, subclass_of
 
 ENTRY_POINT_GROUP = "space_sweeping.strategies"
-
-
-def _strategy_class(name: str, obj: object) -> type[Strategy]:
-    if not (isinstance(obj, type) and issubclass(obj, Strategy)):
-        raise TypeError(f"{obj!r} is not a Strategy subclass")
-    return obj
 
 
 #: Every strategy by name; ``--strategy`` and ``EpisodeConfig.strategy`` look names up here.
@@ -28,7 +22,7 @@ STRATEGIES: Registry[type[Strategy]] = Registry(
     "strategy",
     ENTRY_POINT_GROUP,
     UnknownStrategyError,
-    _strategy_class,
+    subclass_of(Strategy),
     builtins={
         "grasp": "explorer.strategies.grasp_prep:GraspPrepStrategy",
         "planned": "explorer.strategies.planned:PlannedStrategy",
@@ -38,18 +32,11 @@ STRATEGIES: Registry[type[Strategy]] = Registry(
 )
 
 
-def available_strategies() -> list[str]:
-    """Names of the built-in and installed strategies, sorted."""
-    return STRATEGIES.names()
-
-
-def strategy_class(name: str) -> type[Strategy]:
-    """The strategy class registered as ``name``, named ``module:Class``, or an entry point.
-
-    Raises:
-        UnknownStrategyError: nothing of that name (the message lists what is available).
-    """
-    return STRATEGIES.load(name)
+#: Names of the built-in and installed strategies, sorted.
+available_strategies = STRATEGIES.names
+#: The strategy class registered as a name, named ``module:Class``, or an entry point
+#: (:class:`~explorer.exceptions.UnknownStrategyError` lists what is available).
+strategy_class = STRATEGIES.load
 
 
 def make_strategy(name: str, **options: Any) -> Strategy:
@@ -59,4 +46,4 @@ def make_strategy(name: str, **options: Any) -> Strategy:
         UnknownStrategyError: unknown name (the message lists what is available).
         InvalidInputError: bad options (the message says which and what is allowed).
     """
-    return strategy_class(name)(**options)
+    return STRATEGIES.make(name, **options)

@@ -36,10 +36,10 @@ from explorer.strategies.layouts import (
     ProbeSequence,
     face_line,
     face_sites,
-    object_box,
     probe_variants,
+    start_probes,
 )
-from explorer.strategies.probes import ProbeExecutor, ProbeOptions
+from explorer.strategies.probes import ProbeOptions
 from explorer.sweeping.sweeper import Sweeper
 from sim.control import JointPath
 from sim.world import Observation
@@ -70,11 +70,9 @@ class ScriptedStrategy(Strategy):
 
     def reset(self, ctx: StrategyContext, obs: Observation) -> None:  # noqa: D102
         o = self.options
-        lo, hi = object_box(ctx, o.target_margin)
-        self.probes = ProbeExecutor(o)
-        self.probes.reset(ctx, obs, lo, hi)
+        self.probes = start_probes(ctx, obs, o, o.target_margin)
         self.sequence = ProbeSequence(
-            face_sites(lo, hi, o), probe_variants(o.roll, o.side),
+            face_sites(self.probes.lo, self.probes.hi, o), probe_variants(o.roll, o.side),
             lambda site: [face_line(site, offset, ctx, o) for offset in o.face_lines],
         )
 

@@ -16,15 +16,9 @@ from planners.costs.narrowing import Narrowing
 from planners.costs.path_length import PathLength
 from planners.costs.weighted import WeightedSum
 from planners.exceptions import CostSpecError, UnknownCostError
-from planners.plugins import Registry
+from planners.plugins import Registry, subclass_of
 
 ENTRY_POINT_GROUP = "space_sweeping.costs"
-
-
-def _cost_class(name: str, obj: object) -> type[CostFunction]:
-    if not (isinstance(obj, type) and issubclass(obj, CostFunction)):
-        raise TypeError(f"{obj!r} is not a CostFunction subclass")
-    return obj
 
 
 #: Every cost function by name; ``--cost`` terms are looked up here.
@@ -32,28 +26,21 @@ COSTS: Registry[type[CostFunction]] = Registry(
     "cost function",
     ENTRY_POINT_GROUP,
     UnknownCostError,
-    _cost_class,
+    subclass_of(CostFunction),
     builtins={c.name: c for c in (Clearance, Frontier, Narrowing, PathLength)},
 )
 
 
-def available_costs() -> list[str]:
-    """Names of every registered cost function (built-ins and entry points), sorted."""
-    return COSTS.names()
-
-
-def cost_class(name: str) -> type[CostFunction]:
-    """The class registered as ``name``, named by a ``module:Class`` path, or an entry point.
-
-    Raises:
-        UnknownCostError: nothing of that name (the message lists what is available).
-    """
-    return COSTS.load(name)
+#: Names of every registered cost function (built-ins and entry points), sorted.
+available_costs = COSTS.names
+#: The class registered as a name, named by a ``module:Class`` path, or an entry point
+#: (:class:`~planners.exceptions.UnknownCostError` lists what is available).
+cost_class = COSTS.load
 
 
 def make_cost(name: str) -> CostFunction:
     """A new instance (default arguments) of the cost function ``name``."""
-    return cost_class(name)()
+    return COSTS.make(name)
 
 
 def parse_cost(spec: str) -> WeightedSum:

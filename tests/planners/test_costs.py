@@ -148,14 +148,17 @@ _RECORDED_TARGETS = [(0.5, 0.036, 0.075), (0.536, 0.0, 0.07), (0.55, 0.0, 0.06),
 #: it, recorded at b840001 (before narrowing/frontier shared a base class). A change to a
 #: cost's arithmetic shows here as a changed digest; a changed q digest means the batch
 #: itself moved (IK or the default finger), not the costs.
+#: Recorded on the costs before they were refactored; ``clearance`` (and the sum holding it)
+#: recorded again when the cylinders' sphere covers were tightened (spacing R/4, 853f196),
+#: which moves every rigid sphere's clearance by design.
 _RECORDED_SHA256 = {
     "q": "a1c012429853ebd95e3443be4488bd6691377382922f26b14e75a0a4f9cd5a6b",
     "path_length": "8e50a375541f1046f8939daa8d1574a488708d072829f1a0c31054a3fbc222de",
     "narrowing": "0ef740a7537c638afbcf28f0a873d62d7b3c57c4f5b930b43d4a38e273e2dc87",
     "frontier": "65e1815c24b5c99ca2ac26444d78f1370a38762612c168282f1afa92f405157b",
-    "clearance": "7991e2de13e677fe2df26f71e552c0fdc9403a4d4dd789b8973113d7d9e95e7a",
+    "clearance": "d9286577900723680d606d783b8804e00ec17ebccfe52257b53fa715bd79178e",
     "narrowing=5,frontier=1,clearance=2,path_length=1":
-        "f7ac7112488c07a90c14f7ef2140f20b0fe6be77b25704852d1b36e89284a779",
+        "6637e278a467a7aaf73e222cbae2c44077c066dfbc3a3298d99f08fe291eedb2",
 }
 
 
