@@ -39,6 +39,23 @@ _SQRT3_2 = 0.8660254037844386
 
 
 @nb.njit(cache=True, inline="always")
+def _empty(leaves, leaf, li, lj, lk):
+    """Set a leaf voxel Empty: (1, 1 if it was in a contact set) if it changed, else (0, 0)."""
+    v = leaves[leaf, li, lj, lk]
+    if v == EMPTY:
+        return 0, 0
+    leaves[leaf, li, lj, lk] = EMPTY
+    return 1, (1 if v >= POSSIBLE_CONTACT else 0)
+
+
+@nb.njit(cache=True, inline="always")
+def _voxel(block, local, origin, res):
+    """Index and centre [m] along one axis of voxel ``local`` (0..7) of leaf block ``block``."""
+    i = (block << 3) + local
+    return i, origin + (i + 0.5) * res
+
+
+@nb.njit(cache=True, inline="always")
 def _box_pred(R, p, hs, cx, cy, cz):
     for a in range(3):
         d = R[0, a] * (cx - p[0]) + R[1, a] * (cy - p[1]) + R[2, a] * (cz - p[2])
@@ -198,16 +215,14 @@ def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, 
             min_hi = nz
             all_cols = True
             for li in range(8):
-                i = (bi << 3) + li
-                cx = origin[0] + (i + 0.5) * res
+                i, cx = _voxel(bi, li, origin[0], res)
                 for lj in range(8):
-                    j = (bj << 3) + lj
+                    j, cy = _voxel(bj, lj, origin[1], res)
                     if i < i0 or i > i1 or j < j0 or j > j1:
                         lo[li, lj] = 1
                         hi[li, lj] = 0
                         all_cols = False
                         continue
-                    cy = origin[1] + (j + 0.5) * res
                     a, b, af, bf, settle = _column_interval(R, p, hs, w, cx, cy, nz, c0, zr)
                     if settle:
                         a, b = _settle(R, p, hs, cx, cy, origin[2], res, nz, a, b, af, bf)
@@ -258,12 +273,9 @@ def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, 
                         a = max(lo[li, lj], kb0)
                         b = min(hi[li, lj], kb1)
                         for k in range(a, b + 1):
-                            v = leaves[leaf, li, lj, k & 7]
-                            if v != EMPTY:
-                                changed += 1
-                                if v >= POSSIBLE_CONTACT:
-                                    contact += 1
-                                leaves[leaf, li, lj, k & 7] = EMPTY
+                            dc, dk = _empty(leaves, leaf, li, lj, k & 7)
+                            changed += dc
+                            contact += dk
                 collapse_leaf_if_uniform(
                     top, mids, leaves, mid_free, leaf_free, meta, bi, bj, bk, leaf
                 )
@@ -297,27 +309,8 @@ def sdf_value(kind, params, grid, grid_origin, grid_spacing, d0, d1, d2):
 
 
 @nb.njit(cache=True)
-def sweep_sdf(
-    top,
-    mids,
-    leaves,
-    mid_free,
-    leaf_free,
-    meta,
-    shape,
-    origin,
-    res,
-    R,
-    p,
-    kind,
-    params,
-    grid,
-    grid_origin,
-    grid_spacing,
-    bbox_center,
-    bbox_half,
-    threshold,
-):
+def sweep_sdf(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, R, p, kind,
+              params, grid, grid_origin, grid_spacing, bbox_center, bbox_half, threshold):
     """Set Empty every voxel whose centre has signed distance <= threshold (< 0).
 
     ``bbox_center``/``bbox_half`` bound the solid in its frame; the threshold is
@@ -349,17 +342,14 @@ def sweep_sdf(
                     continue
                 anyv = False
                 for li in range(8):
-                    i = (bi << 3) + li
-                    cx = origin[0] + (i + 0.5) * res
+                    i, cx = _voxel(bi, li, origin[0], res)
                     for lj in range(8):
-                        j = (bj << 3) + lj
-                        cy = origin[1] + (j + 0.5) * res
+                        j, cy = _voxel(bj, lj, origin[1], res)
                         for lk in range(8):
-                            k = (bk << 3) + lk
+                            k, cz = _voxel(bk, lk, origin[2], res)
                             mask[li, lj, lk] = False
                             if i < i0 or i > i1 or j < j0 or j > j1 or k < k0 or k > k1:
                                 continue
-                            cz = origin[2] + (k + 0.5) * res
                             d0 = (
                                 R[0, 0] * (cx - p[0])
                                 + R[1, 0] * (cy - p[1])
@@ -392,16 +382,11 @@ def sweep_sdf(
                 leaf = ensure_leaf(top, mids, leaves, mid_free, leaf_free, meta, bi, bj, bk)
                 if leaf == OVERFLOW:
                     return OVERFLOW, changed, contact
-                for li in range(8):
-                    for lj in range(8):
-                        for lk in range(8):
-                            if mask[li, lj, lk]:
-                                v = leaves[leaf, li, lj, lk]
-                                if v != EMPTY:
-                                    changed += 1
-                                    if v >= POSSIBLE_CONTACT:
-                                        contact += 1
-                                    leaves[leaf, li, lj, lk] = EMPTY
+                for li, lj, lk in np.ndindex(8, 8, 8):
+                    if mask[li, lj, lk]:
+                        dc, dk = _empty(leaves, leaf, li, lj, lk)
+                        changed += dc
+                        contact += dk
                 collapse_leaf_if_uniform(
                     top, mids, leaves, mid_free, leaf_free, meta, bi, bj, bk, leaf
                 )

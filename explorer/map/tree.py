@@ -194,18 +194,9 @@ def collapse_all(top, mids, leaves, mid_free, leaf_free, meta):
                         for c in range(8):
                             leaf = mids[t, a, b, c]
                             if leaf >= 0:
-                                collapse_leaf_if_uniform(
-                                    top,
-                                    mids,
-                                    leaves,
-                                    mid_free,
-                                    leaf_free,
-                                    meta,
-                                    (ti << 3) + a,
-                                    (tj << 3) + b,
-                                    (tk << 3) + c,
-                                    leaf,
-                                )
+                                collapse_leaf_if_uniform(top, mids, leaves, mid_free, leaf_free,
+                                                         meta, (ti << 3) + a, (tj << 3) + b,
+                                                         (tk << 3) + c, leaf)
                                 if top[ti, tj, tk] < 0:
                                     break
                         if top[ti, tj, tk] < 0:

@@ -1,0 +1,190 @@
+"""What each ``explorer`` subcommand does, once its flags are parsed (:mod:`.parser`).
+
+Each handler takes the parsed arguments, imports what it needs (so ``explorer --help``
+stays fast), prints its result on stdout and returns the exit code; bad input raises
+the package's error, which :func:`explorer.cli.main.main` turns into exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from explorer.exceptions import InvalidInputError
+
+BENCHMARKS = ("sweep", "memory", "sim", "episode", "batch", "planning")
+
+
+def progress(msg: str) -> None:
+    """One line of progress on stderr."""
+    print(f"explorer: {msg}", file=sys.stderr, flush=True)
+
+
+def bench(args: argparse.Namespace) -> int:
+    """``explorer bench WHAT``: one benchmark, one JSON line on stdout."""
+    result: dict[str, Any]
+    if args.what == "sweep":
+        from explorer.evaluation.bench import bench_sweep
+
+        result = bench_sweep(seed=args.seed, progress=progress)
+    elif args.what == "memory":
+        from explorer.evaluation.bench import bench_memory
+
+        result = bench_memory(progress=progress)
+    elif args.what == "sim":
+        from sim.bench import run_sim_benchmark
+
+        progress("stepping the arm and finger against a box")
+        result = run_sim_benchmark(seed=args.seed)
+    elif args.what == "episode":
+        from explorer.evaluation.bench import bench_episode
+
+        result = bench_episode(seed=args.seed, progress=progress)
+    elif args.what == "batch":
+        from explorer.evaluation.bench import bench_batch
+
+        result = bench_batch(seed=args.seed, progress=progress)
+    else:
+        from planners.algorithms import algorithm
+        from planners.bench import bench_planning
+        from planners.costs import parse_cost
+
+        algorithm(args.planner), parse_cost(args.cost)  # a bad name fails before any output
+        progress(f"planning queries with {args.planner} and cost {args.cost}")
+        result = bench_planning(planner=args.planner, cost=args.cost, seed=max(1, args.seed))
+        result["benchmark"] = "planning"
+    print(json.dumps(result))
+    return 0
+
+
+def episode_config_of(args: argparse.Namespace) -> Any:
+    """The :class:`~explorer.runtime.config.EpisodeConfig` of ``explorer run``'s flags, checked."""
+    from explorer.runtime.config import episode_config, parse_friction, parse_object
+    from explorer.strategies import make_strategy
+
+    obj = parse_object(args.object, args.position, args.yaw, args.scale)
+    cfg = episode_config(
+        obj, args.strategy, args.cost, args.budget, args.resolution, args.seed, args.noise,
+        parse_friction(args.friction_cone),
+    )  # fmt: skip
+    make_strategy(cfg.strategy, **cfg.strategy_options)  # fail early on a bad name or options
+    return cfg
+
+
+def run(args: argparse.Namespace) -> int:
+    """``explorer run``: one episode, its files and a summary."""
+    from explorer.cli.run import run_and_write, summary
+
+    cfg = episode_config_of(args)
+    out = Path(args.out) if args.out else None
+    result, files = run_and_write(cfg, out, quiet=args.quiet)
+    print(summary(result, files))
+    return 0
+
+
+def batch(args: argparse.Namespace) -> int:
+    """``explorer batch GRID``: a resumable grid of episodes."""
+    from tqdm import tqdm
+
+    from explorer.evaluation.batch import load_grid, run_batch
+
+    tasks = load_grid(args.grid)
+    if args.workers < 1:
+        raise InvalidInputError(f"--workers must be >= 1, got {args.workers}")
+    bar = tqdm(total=len(tasks), unit="episode", file=sys.stderr, dynamic_ncols=True)
+
+    def progress(done: int, total: int) -> None:
+        bar.update(done - bar.n)
+
+    try:
+        rows = run_batch(tasks, args.out, args.workers, args.ray, progress)
+    finally:
+        bar.close()
+    failed = [r for r in rows if r.get("status") != "ok"]
+    table = Path(args.out) / "results.csv"
+    print(f"{len(rows) - len(failed)} episodes ok, {len(failed)} failed; table: {table}")
+    for r in failed:
+        print(f"failed: {r['id']}: {r['error']}")
+    return 0
+
+
+def grasps(args: argparse.Namespace) -> int:
+    """``explorer grasps MAP``: grasp candidates on a map, optionally tried in simulation."""
+    from explorer.grasping import episode_object, plan, try_grasps, write_grasps
+
+    map_path = Path(args.map)
+    result = plan(map_path)
+    out = Path(args.out) if args.out else map_path.parent
+    files = write_grasps(result.candidates, out, map_path)
+    summary: dict[str, Any] = {"grasps": len(result.candidates), "file": str(files[0])}
+    if not result.candidates:
+        summary["message"] = result.message
+    if args.trial:
+        if args.top < 1:
+            raise InvalidInputError(f"--top must be >= 1, got {args.top}")
+        trial = try_grasps(
+            result.candidates, episode_object(map_path), top=args.top, seed=args.seed
+        )
+        summary.update(
+            {
+                "success_rate": trial["success_rate"],
+                "tried": trial["tried"],
+                "succeeded": trial["succeeded"],
+            }
+        )
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        if not result.candidates:
+            print(result.message)
+        print(f"{len(result.candidates)} grasp candidates -> {files[0]}")
+        if args.trial:
+            rate = summary["success_rate"]
+            shown = "n/a" if rate is None else f"{rate:.0%}"
+            print(f"simulated trial: {summary['succeeded']}/{summary['tried']} succeeded ({shown})")
+    return 0
+
+
+def compare(args: argparse.Namespace) -> int:
+    """``explorer compare``: the same objects and seeds under several strategies."""
+    from explorer.evaluation.compare import compare
+
+    if args.workers < 1:
+        raise InvalidInputError(f"--workers must be >= 1, got {args.workers}")
+    result = compare(
+        args.objects,
+        args.strategies,
+        args.seeds,
+        args.budget,
+        Path(args.out),
+        costs=args.costs,
+        workers=args.workers,
+    )
+    for name, path in result["files"].items():
+        print(f"{name}: {path}")
+    return 0
+
+
+def reproduce(args: argparse.Namespace) -> int:
+    """``explorer reproduce jentoft2011``: the paper's planar experiment."""
+    from explorer.evaluation.reproduce import reproduce_jentoft2011
+    from sim.noise import NOISE_PRESETS
+
+    bad = [n for n in args.noise if n not in NOISE_PRESETS]
+    if bad:
+        raise InvalidInputError(f"unknown noise presets {bad}; known: {list(NOISE_PRESETS)}")
+    reproduce_jentoft2011(Path(args.out), progress=progress, extra_noise=tuple(args.noise))
+    print(Path(args.out) / "table.json")
+    return 0
+
+
+def export(args: argparse.Namespace) -> int:
+    """``explorer export MAP --format F``: a map for other tools."""
+    from explorer.io.export import export_map
+
+    path = export_map(args.map, args.format, args.out)
+    print(path)
+    return 0

@@ -1,0 +1,123 @@
+"""The ``explorer`` argument parser: one sub-parser per command (:mod:`.commands` runs them)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from explorer.cli import commands
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> Any:
+        # one line, exit 2 (argparse's default prints the whole usage first)
+        print(f"explorer: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+Sub = Any  # argparse's sub-parser action has no public type
+
+
+def _run(sub: Sub) -> None:
+    from sim.noise import NOISE_PRESETS
+
+    r = sub.add_parser("run", help="run one exploration episode and write its files")
+    r.add_argument("--object", default="box", help="box[:sx,sy,sz] | cylinder[:r,h] | sphere[:r] "
+                   "| l_block | u_channel | PATH.obj | PATH.stl | PATH.urdf (default: box, "
+                   "60 x 40 x 80 mm)")
+    r.add_argument("--position", type=float, nargs="+", metavar="X", help="X Y [Z] of the object "
+                   "frame [m] (default 0.5 0; without Z the object rests on the table)")
+    r.add_argument("--yaw", type=float, default=0.0, help="rotation about z [rad]")
+    r.add_argument("--scale", type=float, default=1.0, help="mesh/primitive scale factor")
+    r.add_argument("--strategy", default="planned", help="planned | scripted | grasp | random | "
+                   "module:Class (default: planned; grasp explores for a top-down Panda grasp "
+                   "and needs --budget 300)")
+    r.add_argument("--cost", default=None, help="cost function(s) for planning strategies")
+    r.add_argument("--budget", type=float, default=60.0, help="simulated seconds (default 60)")
+    r.add_argument("--resolution", type=float, default=0.001, help="voxel edge [m] (default 1 mm)")
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--noise", choices=NOISE_PRESETS, default="none",
+                   help="sensor noise preset (paper: 0.5 deg, 0.5 mm)")
+    r.add_argument("--friction-cone", default="1.0", metavar="MU|none", help="narrow each contact "
+                   "set to where a single contact with friction <= MU could have bent the joint "
+                   "the measured way (default 1.0); none: every candidate, as the paper's "
+                   "Algorithm 1")
+    r.add_argument("--out", default=None,
+                   help="output folder (default runs/<object>-<strategy>-seed<N>)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.set_defaults(func=commands.run)
+
+
+def _batch(sub: Sub) -> None:
+    g = sub.add_parser("batch", help="run a grid of episodes (resumable)")
+    g.add_argument("grid", help="the grid file (TOML; see explorer.evaluation.batch)")
+    g.add_argument("--out", default="batch", help="output folder (default ./batch)")
+    g.add_argument("--workers", type=int, default=1, help="local worker processes")
+    g.add_argument("--ray", default=None, metavar="ADDRESS", help="run on a Ray cluster")
+    g.set_defaults(func=commands.batch)
+
+
+def _grasps(sub: Sub) -> None:
+    gr = sub.add_parser("grasps", help="parallel-jaw grasp candidates from a map")
+    gr.add_argument("map", help="the map.npz (its episode.json beside it names the object)")
+    gr.add_argument("--out", default=None,
+                    help="folder for grasps.json and grasps.png (default: beside the map)")
+    gr.add_argument("--try", dest="trial", action="store_true",
+                    help="execute the top candidates in simulation and report the success rate")
+    gr.add_argument("--top", type=int, default=5, help="candidates to try (default 5)")
+    gr.add_argument("--seed", type=int, default=0)
+    gr.add_argument("--json", action="store_true", help="print one JSON line")
+    gr.set_defaults(func=commands.grasps)
+
+
+def _compare(sub: Sub) -> None:
+    c = sub.add_parser("compare", help="the same objects and seeds under several strategies")
+    c.add_argument("--objects", nargs="+", help="--object forms",
+                   default=["box", "cylinder", "sphere", "l_block", "u_channel"])
+    c.add_argument("--strategies", nargs="+", default=["planned", "scripted", "random"])
+    c.add_argument("--costs", nargs="+", default=None, help="cost specs for 'planned'")
+    c.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    c.add_argument("--budget", type=float, default=60.0, help="simulated seconds per episode")
+    c.add_argument("--workers", type=int, default=1)
+    c.add_argument("--out", default="compare", help="output folder (default ./compare)")
+    c.set_defaults(func=commands.compare)
+
+
+def _reproduce(sub: Sub) -> None:
+    rp = sub.add_parser("reproduce", help="reproduce an experiment of the paper")
+    rp.add_argument("experiment", choices=["jentoft2011"], help="the planar block/cylinder run")
+    rp.add_argument("--out", default="reproduce-jentoft2011", help="output folder")
+    rp.add_argument("--noise", nargs="*", default=["paper"],
+                    help="extra rows with these noise presets (default: paper)")
+    rp.set_defaults(func=commands.reproduce)
+
+
+def _export(sub: Sub) -> None:
+    from explorer.io.export import FORMATS
+
+    e = sub.add_parser("export", help="export a map.npz for other tools")
+    e.add_argument("map", help="the map.npz to export")
+    e.add_argument("--format", required=True, choices=FORMATS, help="bt/ot: OctoMap; bound.*: "
+                   "outer bound mesh; surface.*: localized surface mesh; points.ply: Contact "
+                   "points with normals")
+    e.add_argument("--out", default=None, help="output file (default: beside the map)")
+    e.set_defaults(func=commands.export)
+
+
+def _bench(sub: Sub) -> None:
+    b = sub.add_parser("bench", help="run a benchmark and print one JSON line")
+    b.add_argument("what", choices=commands.BENCHMARKS)
+    b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--planner", default="rrtstar", help="for 'planning': the OMPL planner")
+    b.add_argument("--cost", default="path_length", help="for 'planning': the cost spec")
+    b.set_defaults(func=commands.bench)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (exposed for tests and docs)."""
+    p = _Parser(prog="explorer", description="Space-Sweeping exploration by touch.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for add in (_run, _batch, _grasps, _compare, _reproduce, _export, _bench):
+        add(sub)
+    return p
