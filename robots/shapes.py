@@ -36,6 +36,13 @@ def _positive(name: str, value: float) -> float:
     return v
 
 
+def _positive_fields(shape: Shape, *names: str) -> None:
+    """Check (and store as floats) the named dimensions of a frozen shape: finite, > 0 [m]."""
+    for name in names:
+        value = _positive(f"{shape.kind} {name}", getattr(shape, name))
+        object.__setattr__(shape, name, value)
+
+
 def _points(points: ArrayLike) -> NDArray[np.float64]:
     p = np.asarray(points, dtype=np.float64)
     if p.ndim == 1:
@@ -137,8 +144,7 @@ class Cylinder(Shape):
     kind: ClassVar[str] = "cylinder"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "radius", _positive("cylinder radius", self.radius))
-        object.__setattr__(self, "height", _positive("cylinder height", self.height))
+        _positive_fields(self, "radius", "height")
 
     def signed_distance(self, points: ArrayLike) -> NDArray[np.float64]:  # noqa: D102
         p = _points(points)
@@ -167,8 +173,7 @@ class Capsule(Shape):
     kind: ClassVar[str] = "capsule"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "radius", _positive("capsule radius", self.radius))
-        object.__setattr__(self, "length", _positive("capsule length", self.length))
+        _positive_fields(self, "radius", "length")
 
     def signed_distance(self, points: ArrayLike) -> NDArray[np.float64]:  # noqa: D102
         p = _points(points).copy()
@@ -194,7 +199,7 @@ class Sphere(Shape):
     kind: ClassVar[str] = "sphere"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "radius", _positive("sphere radius", self.radius))
+        _positive_fields(self, "radius")
 
     def signed_distance(self, points: ArrayLike) -> NDArray[np.float64]:  # noqa: D102
         return np.linalg.norm(_points(points), axis=1) - self.radius

@@ -49,11 +49,16 @@ def _run(sub: Sub) -> None:
     r.set_defaults(func=commands.run)
 
 
+def _many_episodes(p: argparse.ArgumentParser, out: str) -> None:
+    """The options of commands that run many episodes: output folder and worker processes."""
+    p.add_argument("--out", default=out, help=f"output folder (default ./{out})")
+    p.add_argument("--workers", type=int, default=1, help="local worker processes")
+
+
 def _batch(sub: Sub) -> None:
     g = sub.add_parser("batch", help="run a grid of episodes (resumable)")
     g.add_argument("grid", help="the grid file (TOML; see explorer.evaluation.batch)")
-    g.add_argument("--out", default="batch", help="output folder (default ./batch)")
-    g.add_argument("--workers", type=int, default=1, help="local worker processes")
+    _many_episodes(g, "batch")
     g.add_argument("--ray", default=None, metavar="ADDRESS", help="run on a Ray cluster")
     g.set_defaults(func=commands.batch)
 
@@ -79,8 +84,7 @@ def _compare(sub: Sub) -> None:
     c.add_argument("--costs", nargs="+", default=None, help="cost specs for 'planned'")
     c.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     c.add_argument("--budget", type=float, default=60.0, help="simulated seconds per episode")
-    c.add_argument("--workers", type=int, default=1)
-    c.add_argument("--out", default="compare", help="output folder (default ./compare)")
+    _many_episodes(c, "compare")
     c.set_defaults(func=commands.compare)
 
 

@@ -127,8 +127,8 @@ class PlanarOptions(Options):
     s_max: float = 0.045
     lift: float = 0.07
     max_velocity: float | None = None
-    max_acceleration: float = 3.0
     seeds: int = 16
+    max_acceleration: float = 3.0
     max_joint_step: float = 0.15
     centring: float = 0.1
     good_clearance: float = 0.02

@@ -110,8 +110,8 @@ class PlannedOptions(ScriptedOptions):
     follow_limit: int = 24
     follow_inset: float = 0.004
     max_attempts: int = 5
-    cost_resolution: float = 0.05
     idle_ticks: int = 240
+    cost_resolution: float = 0.05
     transfer_check_step: float = 0.001
 
     def validate(self) -> None:  # noqa: D102

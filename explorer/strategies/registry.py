@@ -19,17 +19,12 @@ ENTRY_POINT_GROUP = "space_sweeping.strategies"
 
 #: Every strategy by name; ``--strategy`` and ``EpisodeConfig.strategy`` look names up here.
 STRATEGIES: Registry[type[Strategy]] = Registry(
-    "strategy",
-    ENTRY_POINT_GROUP,
-    UnknownStrategyError,
-    subclass_of(Strategy),
-    builtins={
+    "strategy", ENTRY_POINT_GROUP, UnknownStrategyError, subclass_of(Strategy), builtins={
         "grasp": "explorer.strategies.grasp_prep:GraspPrepStrategy",
         "planned": "explorer.strategies.planned:PlannedStrategy",
         "random": "explorer.strategies.random_walk:RandomStrategy",
         "scripted": "explorer.strategies.scripted:ScriptedStrategy",
-    },
-)
+    })
 
 
 #: Names of the built-in and installed strategies, sorted.

@@ -23,12 +23,8 @@ ENTRY_POINT_GROUP = "space_sweeping.costs"
 
 #: Every cost function by name; ``--cost`` terms are looked up here.
 COSTS: Registry[type[CostFunction]] = Registry(
-    "cost function",
-    ENTRY_POINT_GROUP,
-    UnknownCostError,
-    subclass_of(CostFunction),
-    builtins={c.name: c for c in (Clearance, Frontier, Narrowing, PathLength)},
-)
+    "cost function", ENTRY_POINT_GROUP, UnknownCostError, subclass_of(CostFunction),
+    builtins={c.name: c for c in (Clearance, Frontier, Narrowing, PathLength)})
 
 
 #: Names of every registered cost function (built-ins and entry points), sorted.
