@@ -236,6 +236,11 @@ class World:
         return self._obs
 
     @property
+    def client(self) -> int:
+        """The pybullet physics client id of this world (for queries on its bodies)."""
+        return self._cid
+
+    @property
     def time(self) -> float:
         """Simulation time [s] since reset."""
         return self._steps * self.options.time_step

@@ -59,7 +59,7 @@ def _target_box(world: World, cfg: EpisodeConfig) -> tuple[NDArray, NDArray]:
         return lo, hi
     import pybullet as pb
 
-    lo_b, hi_b = pb.getAABB(world.objects[0].body, physicsClientId=world._cid)
+    lo_b, hi_b = pb.getAABB(world.objects[0].body, physicsClientId=world.client)
     lo = np.asarray(lo_b) - cfg.target_margin
     hi = np.asarray(hi_b) + cfg.target_margin
     lo[2] = max(lo[2], 0.0)

@@ -50,6 +50,8 @@ class ContactSet:
         normal: estimated outward unit normal of the object's surface (the finger's
             surface normal at the contact, reversed), once localized (paper V-D).
         t_closed: time [s] it was localized, closed or found false.
+        dirty: its voxels changed since the sweeper last classified it.
+        lo, hi: index bounds (hi exclusive) of its voxels.
     """
 
     id: int
@@ -62,14 +64,14 @@ class ContactSet:
     span: float | None = None
     normal: NDArray[np.float64] | None = None
     t_closed: float | None = None
-    _dirty: bool = field(default=True, repr=False)
+    dirty: bool = field(default=True, repr=False)
     lo: NDArray[np.int64] = field(default_factory=lambda: np.zeros(3, np.int64), repr=False)
     hi: NDArray[np.int64] = field(default_factory=lambda: np.zeros(3, np.int64), repr=False)
 
     def set_voxels(self, keys: NDArray[np.int64], grid: Grid) -> None:
         """Replace the voxels (sorted linear keys) and their index bounds (lo, hi exclusive)."""
         self.voxels = freeze(keys)
-        self._dirty = True
+        self.dirty = True
         if len(keys):
             ijk = grid.unlinear(keys)
             self.lo, self.hi = ijk.min(axis=0), ijk.max(axis=0) + 1

@@ -359,9 +359,9 @@ class Sweeper:
         localized = []
         thr = self.options.span_threshold
         for s in self._sets:
-            if not s._dirty or s.status not in (SetStatus.OPEN, SetStatus.LOCALIZED):
+            if not s.dirty or s.status not in (SetStatus.OPEN, SetStatus.LOCALIZED):
                 continue
-            s._dirty = False
+            s.dirty = False
             centers = grid.centers(grid.unlinear(s.voxels))
             within, span = span_within(centers, thr)
             if s.status is SetStatus.LOCALIZED:

@@ -25,7 +25,7 @@ def test_every_object_kind_loads_and_rests_on_the_table(mesh_files):
     with World(_specs(mesh_files)) as world:
         assert len(world.objects) == 8
         for obj in world.objects:
-            lo, _ = pb.getAABB(obj.body, -1, physicsClientId=world._cid)
+            lo, _ = pb.getAABB(obj.body, -1, physicsClientId=world.client)
             assert lo[2] > -0.002, obj.name  # the AABB carries a small margin
             if obj.shape is not None:
                 pts = obj.shape.to_trimesh().vertices @ obj.pose[:3, :3].T + obj.pose[:3, 3]
@@ -42,7 +42,7 @@ def test_placement_records_what_was_used(mesh_files):
 
 def test_concave_mesh_collides_as_its_triangles_not_its_hull():
     with World([{"kind": "u_channel", "position": [0.6, 0.0, 0.03]}]) as world:
-        cid = world._cid
+        cid = world.client
         probe = pb.createMultiBody(
             0.0, pb.createCollisionShape(pb.GEOM_SPHERE, radius=0.005, physicsClientId=cid),
             basePosition=[0.6, 0.01, 0.03], physicsClientId=cid)
@@ -80,7 +80,7 @@ def test_convexity_test_of_meshes():
 def test_convex_mesh_collides_as_a_solid_hull(mesh_files):
     """A convex mesh is a solid to pybullet: a ball inside it is in contact, not in a hollow."""
     with World([{"kind": "mesh", "path": str(mesh_files["stl"]), "position": [0.6, 0.0]}]) as world:
-        cid = world._cid
+        cid = world.client
         probe = pb.createMultiBody(
             0.0, pb.createCollisionShape(pb.GEOM_SPHERE, radius=0.003, physicsClientId=cid),
             basePosition=[0.6, 0.0, 0.02], physicsClientId=cid)  # the 40 mm cube's centre
