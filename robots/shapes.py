@@ -16,6 +16,7 @@ Each shape answers, for points in its own frame:
 
 from __future__ import annotations
 
+import dataclasses
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -69,9 +70,14 @@ class Shape(ABC):
     def to_trimesh(self) -> trimesh.Trimesh:
         """A triangle mesh of the surface (for simulators and pictures)."""
 
-    @abstractmethod
     def describe(self) -> dict[str, Any]:
-        """JSON-ready description, e.g. ``{"kind": "box", "size": [...]}``."""
+        """JSON-ready description, e.g. ``{"kind": "box", "size": [...]}``.
+
+        The kind and the dataclass fields of a primitive (a mesh says more of itself).
+        """
+        values = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}  # type: ignore[arg-type]
+        return {"kind": self.kind, **{k: list(v) if isinstance(v, tuple) else v
+                                      for k, v in values.items()}}
 
     def normals(self, points: ArrayLike) -> NDArray[np.float64]:
         """Outward unit normals at the surface points nearest ``points`` (n, 3).
@@ -131,9 +137,6 @@ class Box(Shape):
     def to_trimesh(self) -> trimesh.Trimesh:  # noqa: D102
         return trimesh.creation.box(extents=self.size)
 
-    def describe(self) -> dict[str, Any]:  # noqa: D102
-        return {"kind": "box", "size": list(self.size)}
-
 
 @dataclass(frozen=True)
 class Cylinder(Shape):
@@ -160,9 +163,6 @@ class Cylinder(Shape):
     def to_trimesh(self) -> trimesh.Trimesh:  # noqa: D102
         return trimesh.creation.cylinder(radius=self.radius, height=self.height, sections=64)
 
-    def describe(self) -> dict[str, Any]:  # noqa: D102
-        return {"kind": "cylinder", "radius": self.radius, "height": self.height}
-
 
 @dataclass(frozen=True)
 class Capsule(Shape):
@@ -187,9 +187,6 @@ class Capsule(Shape):
     def to_trimesh(self) -> trimesh.Trimesh:  # noqa: D102
         return trimesh.creation.capsule(height=self.length, radius=self.radius, count=[32, 32])
 
-    def describe(self) -> dict[str, Any]:  # noqa: D102
-        return {"kind": "capsule", "radius": self.radius, "length": self.length}
-
 
 @dataclass(frozen=True)
 class Sphere(Shape):
@@ -210,9 +207,6 @@ class Sphere(Shape):
 
     def to_trimesh(self) -> trimesh.Trimesh:  # noqa: D102
         return trimesh.creation.icosphere(subdivisions=4, radius=self.radius)
-
-    def describe(self) -> dict[str, Any]:  # noqa: D102
-        return {"kind": "sphere", "radius": self.radius}
 
 
 @dataclass(frozen=True, eq=False)

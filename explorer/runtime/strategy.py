@@ -15,7 +15,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar, Final
+from typing import TYPE_CHECKING, Any, ClassVar, Final, Generic, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -86,14 +86,19 @@ class Tick:
     path_done: bool
 
 
-class Strategy(ABC):
+#: The options dataclass of a strategy.
+OptionsT = TypeVar("OptionsT", bound=Options)
+
+
+class Strategy(ABC, Generic[OptionsT]):
     """Base class of strategies; one concrete class per file, registered by ``name``.
 
     A strategy's options are its :attr:`options_class` dataclass (frozen, validated);
     ``Strategy(**values)`` or ``Strategy(options, **values)`` builds them, an
     unknown or bad option is an :class:`~explorer.exceptions.InvalidInputError`,
     and :meth:`describe` is the options as JSON. A subclass that takes no options
-    keeps the empty :class:`~explorer.runtime.options.Options`.
+    keeps the empty :class:`~explorer.runtime.options.Options`. ``Strategy[MyOptions]``
+    types :attr:`options` for a type checker.
     """
 
     name: ClassVar[str]
@@ -104,7 +109,7 @@ class Strategy(ABC):
     planning_times: Sequence[float] = ()
 
     def __init__(self, options: Options | None = None, /, **values: Any) -> None:
-        self.options = self.options_class.of(options, **values)
+        self.options: OptionsT = self.options_class.of(options, **values)  # type: ignore[assignment]
 
     @abstractmethod
     def reset(self, ctx: StrategyContext, obs: Observation) -> None:

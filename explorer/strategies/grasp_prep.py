@@ -88,15 +88,14 @@ class GraspPrepOptions(ProbeOptions):
         self.require_finite("columns")
 
 
-class GraspPrepStrategy(Strategy):
+class GraspPrepStrategy(Strategy[GraspPrepOptions]):
     """Probe two opposite faces and sweep the space a top-down grasp needs.
 
     Options: :class:`GraspPrepOptions` (keywords or an instance).
     """
 
     name: ClassVar[str] = "grasp"
-    options_class: ClassVar[type[GraspPrepOptions]] = GraspPrepOptions
-    options: GraspPrepOptions
+    options_class = GraspPrepOptions
 
     def reset(self, ctx: StrategyContext, obs: Observation) -> None:  # noqa: D102
         o = self.options

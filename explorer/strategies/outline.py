@@ -73,66 +73,67 @@ def arange(length: float, step: float) -> NDArray[np.float64]:
 
 @dataclass(frozen=True)
 class PlanarOptions(Options):
-    """Options of the planar stroking strategy.
-
-    Attributes:
-        guide: the experimenter's view of the object: ``{"kind": "rectangle",
-            "center": [x, y], "size": [sx, sy]}`` or ``{"kind": "circle",
-            "center": [x, y], "radius": r}`` [m] (axis-aligned rectangle), with
-            ``"height"`` [m] of the solid (default 0.16), to keep the arm clear.
-        plane_z: height [m] of the plane of the finger.
-        deflection: deflection [rad] the contact poses are planned for
-            (between the detector's threshold and the joint limit). 0.30 rad
-            (17 deg): at 20 deg the spring pressed the block's face hard enough
-            near the joint that pybullet let the link sink 0.7 mm into it, past
-            the sweeper's 0.2 mm margin (7 soundness violations); at 0.30 rad
-            there were none.
-        press: how much further [m] the hand presses in than that (small: the
-            spring's preload, not the hand, should hold the finger on the object;
-            near the joint 1 mm would add about 10 deg).
-        standoff: distance [m] of the out-of-contact pass from the surface.
-        alpha_max: largest tilt [rad] of the finger into a flat face.
-        wave: stroke length [m] of one rolling cycle.
-        step: spacing [m] of contact poses along the outline.
-        roll_step: angle step [rad] of rolls about corners.
-        corner_s: where [m] from the tip the face touches a corner it rolls about.
-        s_min, s_max: range [m] of the touching point on a circle.
-        arc_alpha: range [rad] of the tilt where the tip corner strokes a circle
-            (used where the arm cannot roll the face along it).
-        lift: height [m] above ``plane_z`` for moves over the object.
-        max_velocity: joint speed limit [rad/s] near and in contact (default: the
-            context's); moves out of contact go twice as fast.
-        max_acceleration: joint acceleration limit [rad/s^2] (doubled likewise).
-        seeds: random arm configurations tried per pass and roll (after the
-            starts of the passes planned before).
-        max_joint_step: largest joint change [rad] between consecutive poses.
-        centring: gain [-] of the IK's null-space pull to mid-range joints.
-        good_clearance: a pass plan whose arm keeps this far [m] from the table
-            and the guide's solid is taken without trying further seeds.
-        min_clearance: plans whose arm comes closer than this [m] are refused.
-    """
+    """Options of the planar stroking strategy (each documented where it is declared)."""
 
     guide: Mapping[str, Any] = field(default_factory=lambda: dict(DEFAULT_GUIDE))
+    """the experimenter's view of the object: ``{"kind": "rectangle", "center": [x, y], "size":
+    [sx, sy]}`` or ``{"kind": "circle", "center": [x, y], "radius": r}`` [m] (axis-aligned
+    rectangle), with ``"height"`` [m] of the solid (default 0.16), to keep the arm clear.
+    """
     plane_z: float = 0.12
+    """height [m] of the plane of the finger."""
     deflection: float = 0.30
+    """deflection [rad] the contact poses are planned for (between the detector's threshold and
+    the joint limit). 0.30 rad (17 deg): at 20 deg the spring pressed the block's face hard
+    enough near the joint that pybullet let the link sink 0.7 mm into it, past the sweeper's
+    0.2 mm margin (7 soundness violations); at 0.30 rad there were none.
+    """
     press: float = 0.0002
+    """how much further [m] the hand presses in than that (small: the spring's preload, not the
+    hand, should hold the finger on the object; near the joint 1 mm would add about 10 deg).
+    """
     standoff: float = 0.002
+    """distance [m] of the out-of-contact pass from the surface."""
     alpha_max: float = float(np.deg2rad(20.0))
+    """largest tilt [rad] of the finger into a flat face."""
     wave: float = 0.012
+    """stroke length [m] of one rolling cycle."""
     step: float = 0.0015
+    """spacing [m] of contact poses along the outline."""
     roll_step: float = float(np.deg2rad(3.0))
+    """angle step [rad] of rolls about corners."""
     corner_s: float = 0.008
+    """where [m] from the tip the face touches a corner it rolls about."""
     s_min: float = 0.004
-    arc_alpha: tuple[float, float] = (float(np.deg2rad(15.0)), float(np.deg2rad(45.0)))
+    """nearest [m] to the tip the face touches a circle it rolls along."""
     s_max: float = 0.045
+    """farthest [m] from the tip the face touches a circle it rolls along."""
+    arc_alpha: tuple[float, float] = (float(np.deg2rad(15.0)), float(np.deg2rad(45.0)))
+    """range [rad] of the tilt where the tip corner strokes a circle (used where the arm cannot
+    roll the face along it).
+    """
     lift: float = 0.07
+    """height [m] above ``plane_z`` for moves over the object."""
     max_velocity: float | None = None
-    seeds: int = 16
+    """joint speed limit [rad/s] near and in contact (default: the context's); moves out of
+    contact go twice as fast.
+    """
     max_acceleration: float = 3.0
+    """joint acceleration limit [rad/s^2] (doubled likewise)."""
+    seeds: int = 16
+    """random arm configurations tried per pass and roll (after the starts of the passes planned
+    before).
+    """
     max_joint_step: float = 0.15
+    """largest joint change [rad] between consecutive poses."""
     centring: float = 0.1
+    """gain [-] of the IK's null-space pull to mid-range joints."""
     good_clearance: float = 0.02
+    """a pass plan whose arm keeps this far [m] from the table and the guide's solid is taken
+    without trying further seeds.
+    """
     min_clearance: float = 0.0
+    """plans whose arm comes closer than this [m] are refused."""
 
     def validate(self) -> None:  # noqa: D102
         guide = dict(self.guide)

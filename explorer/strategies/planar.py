@@ -51,15 +51,14 @@ from sim.world import Observation
 _Target = tuple[NDArray[np.float64], NDArray[np.float64] | None]
 
 
-class PlanarStrokeStrategy(Strategy):
+class PlanarStrokeStrategy(Strategy[PlanarOptions]):
     """Stroke and roll the finger around ``guide`` in the plane ``z = plane_z``.
 
     Options: :class:`PlanarOptions` (keywords or an instance).
     """
 
     name: ClassVar[str] = "planar"
-    options_class: ClassVar[type[PlanarOptions]] = PlanarOptions
-    options: PlanarOptions
+    options_class = PlanarOptions
 
     def __init__(self, options: PlanarOptions | None = None, /, **values: Any) -> None:
         super().__init__(options, **values)

@@ -123,7 +123,7 @@ class PlannedOptions(ScriptedOptions):
         PlannerOptions(planner=self.planner, time_budget=self.plan_time)  # a bad name fails here
 
 
-class PlannedStrategy(Strategy):
+class PlannedStrategy(Strategy[PlannedOptions]):
     """Guarded probes chosen by a cost over the map, transfers planned by OMPL.
 
     Options: :class:`PlannedOptions` (keywords or an instance). After an
@@ -131,8 +131,7 @@ class PlannedStrategy(Strategy):
     """
 
     name: ClassVar[str] = "planned"
-    options_class: ClassVar[type[PlannedOptions]] = PlannedOptions
-    options: PlannedOptions
+    options_class = PlannedOptions
 
     def __init__(self, options: PlannedOptions | None = None, /, **values: Any) -> None:
         super().__init__(options, **values)

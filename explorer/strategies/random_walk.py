@@ -33,7 +33,7 @@ class RandomOptions(Options):
         self.require_positive("max_velocity", optional=True)
 
 
-class RandomStrategy(Strategy):
+class RandomStrategy(Strategy[RandomOptions]):
     """Move the distal link to random poses in the target volume, one after another.
 
     Each goal is a uniformly random point of the target volume with a random
@@ -44,8 +44,7 @@ class RandomStrategy(Strategy):
     """
 
     name: ClassVar[str] = "random"
-    options_class: ClassVar[type[RandomOptions]] = RandomOptions
-    options: RandomOptions
+    options_class = RandomOptions
     _ctx: StrategyContext | None = None
 
     def reset(self, ctx: StrategyContext, obs: Observation) -> None:  # noqa: D102

@@ -58,15 +58,14 @@ class ScriptedOptions(ProbeOptions, FaceLayoutOptions):
         FaceLayoutOptions.validate(self)
 
 
-class ScriptedStrategy(Strategy):
+class ScriptedStrategy(Strategy[ScriptedOptions]):
     """Approach, roll and sweep at sites laid out on the object's box (paper section IV).
 
     Options: :class:`ScriptedOptions` (keywords or an instance).
     """
 
     name: ClassVar[str] = "scripted"
-    options_class: ClassVar[type[ScriptedOptions]] = ScriptedOptions
-    options: ScriptedOptions
+    options_class = ScriptedOptions
 
     def reset(self, ctx: StrategyContext, obs: Observation) -> None:  # noqa: D102
         o = self.options
