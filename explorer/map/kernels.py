@@ -217,12 +217,13 @@ def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, 
             for li in range(8):
                 i, cx = _voxel(bi, li, origin[0], res)
                 for lj in range(8):
-                    j, cy = _voxel(bj, lj, origin[1], res)
+                    j = (bj << 3) + lj
                     if i < i0 or i > i1 or j < j0 or j > j1:
                         lo[li, lj] = 1
                         hi[li, lj] = 0
                         all_cols = False
                         continue
+                    cy = origin[1] + (j + 0.5) * res
                     a, b, af, bf, settle = _column_interval(R, p, hs, w, cx, cy, nz, c0, zr)
                     if settle:
                         a, b = _settle(R, p, hs, cx, cy, origin[2], res, nz, a, b, af, bf)
