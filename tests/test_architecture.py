@@ -30,7 +30,7 @@ def _contracts() -> list[dict]:
 
 
 def test_import_contracts_are_kept():
-    r = subprocess.run([_lint_imports(), "--config", "pyproject.toml"], cwd=ROOT,
+    r = subprocess.run([_lint_imports(), "pyproject.toml"], cwd=ROOT,
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
     assert f"{len(_contracts())} kept, 0 broken" in r.stdout
