@@ -12,8 +12,9 @@ if TYPE_CHECKING:
     from explorer.evaluation.batch import load_grid, run_batch
     from explorer.evaluation.compare import compare
     from explorer.evaluation.episodes import EpisodeResult, run_episode, write_outputs
-    from explorer.evaluation.metrics import Solid, map_metrics
+    from explorer.evaluation.metrics import map_metrics
     from explorer.evaluation.reproduce import reproduce_jentoft2011
+    from explorer.evaluation.solids import Solid
 
 __all__ = [
     "EpisodeResult",
@@ -29,7 +30,7 @@ __all__ = [
 
 __getattr__, __dir__ = lazy_exports(__name__, {
     "EpisodeResult": "explorer.evaluation.episodes:EpisodeResult",
-    "Solid": "explorer.evaluation.metrics:Solid",
+    "Solid": "explorer.evaluation.solids:Solid",
     "compare": "explorer.evaluation.compare:compare",
     "load_grid": "explorer.evaluation.batch:load_grid",
     "map_metrics": "explorer.evaluation.metrics:map_metrics",

@@ -85,16 +85,13 @@ def coverage_curve(samples: Sequence[tuple[float, np.ndarray]], placement: dict[
         target: the target volume's corners [m].
         resolution: voxel edge [m].
     """
-    from explorer.evaluation.metrics import Solid, coverage
+    from explorer.evaluation.metrics import coverage
+    from explorer.evaluation.solids import placed_solid
     from explorer.map.voxel_map import State, VoxelMap
-    from robots.poses import make_pose, rotation_about
-    from sim.objects import build_shape
 
-    shape = build_shape(placement)
-    if shape is None:
+    solid = placed_solid(placement)
+    if solid is None:
         return []
-    R = rotation_about([0.0, 0.0, 1.0], float(placement.get("yaw", 0.0)))
-    solid = Solid(shape, make_pose(R, placement["position"]), str(placement.get("kind")))
     out = []
     for t, ijk in samples:
         vmap = VoxelMap.from_bounds(np.asarray(target[0]), np.asarray(target[1]), resolution)

@@ -20,10 +20,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from explorer.evaluation.metrics import Solid, map_metrics
+from explorer.evaluation.metrics import SOLID_METRICS, map_metrics
+from explorer.evaluation.solids import Solid
 from explorer.io.figures import plot_map
 from explorer.io.map_io import atomic_write, save_map
-from explorer.map.voxel_map import VoxelMap
+from explorer.map.voxel_map import State, VoxelMap
 from explorer.runtime.config import EpisodeConfig
 from explorer.runtime.episode import EpisodeRuntime, drive
 from explorer.runtime.strategy import Strategy
@@ -41,7 +42,10 @@ HEADLINE_METRICS = (
     "false_contacts",
     "contact_error_max_mm",
     "contact_error_mean_mm",
+    "contact_error_p95_mm",
     "coverage",
+    "coverage_5mm",
+    "coverage_5mm_bound",
     "free_coverage",
     "map_nodes",
     "map_bytes",
@@ -136,15 +140,9 @@ def ground_truth_metrics(rt: EpisodeRuntime) -> dict[str, Any]:
     if placed.shape is not None:
         out.update(map_metrics(rt.map, Solid(placed.shape, placed.pose, placed.name)))
     else:
-        unknown = (
-            "soundness_violations",
-            "contact_error_max_mm",
-            "contact_error_mean_mm",
-            "coverage",
-            "free_coverage",
-        )
-        out.update(dict.fromkeys(unknown))  # no ground-truth solid for a URDF
-        out.update({"map_nodes": rt.map.node_count(), "map_bytes": rt.map.nbytes})
+        out.update(dict.fromkeys(SOLID_METRICS))  # no ground-truth solid for a URDF
+        out.update({"contact_voxels": int(rt.map.counts()[State.CONTACT]),
+                    "map_nodes": rt.map.node_count(), "map_bytes": rt.map.nbytes})
     out.update(rt.sweeper.stats())
     out["rigid_collisions"] = rt.world.rigid_collision_count
     # deepest the distal link sank into an object within its joint limits (ground

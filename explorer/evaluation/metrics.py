@@ -1,117 +1,41 @@
 """Figures of a map against known geometry (for metrics and tests; never the agent).
 
-The truth is a list of :class:`Solid` (a shape at a world pose): the object, and
-the table if it is inside the target volume.
+The truth is a list of :class:`~explorer.evaluation.solids.Solid` (a shape at a world
+pose): the object, and the table if it is inside the target volume.
 
-- ``contact_error_*_mm``: the paper's error — for each Contact voxel, the
-  distance from its centre to the nearest true surface, minus half a voxel
-  edge (floored at 0); max and mean, in [mm].
-- ``soundness_violations``: Empty voxels whose centre lies inside a solid.
-- ``coverage``: fraction of the object's surface (area-uniform samples, those
-  inside the target volume and above the table top) whose voxel, or one of
-  its 26 neighbours, is Contact.
-- ``free_coverage``: fraction of the target volume's free voxels (centre outside
-  every solid) that are Empty.
+- ``soundness_violations``: Empty voxels whose cube holds a part of a solid deeper than
+  0.05 mm (:func:`~explorer.evaluation.soundness.cube_soundness_violations`); a grasp
+  planner trusts the whole cube. ``soundness_violations_centre``: Empty voxels whose centre
+  lies inside a solid (the weaker count reported before).
+- ``contact_error_*_mm``: the paper's error — for each Contact voxel, the distance from its
+  centre to the nearest true surface, minus half a voxel edge (floored at 0); max, mean and
+  95th percentile, in [mm].
+- ``coverage``: fraction of the object's surface (area-uniform samples, those inside the
+  target volume and above the table top) whose voxel, or one of its 26 neighbours, is Contact.
+- ``coverage_5mm``: fraction of the object's surface samples more than 2 mm above the table
+  that lie within 5 mm of a Contact voxel's centre (the measure AcTExplore reports);
+  ``coverage_5mm_bound`` counts PossibleContact voxels too (an outer bound found there).
+- ``free_coverage``: fraction of the target volume's free voxels (centre outside every solid)
+  that are Empty.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
-import trimesh
 from numpy.typing import NDArray
 
+from explorer.evaluation.solids import Solid, surface_distance, surface_samples, table_solid
+from explorer.evaluation.soundness import cube_soundness_violations, soundness_violations
 from explorer.map.voxel_map import State, VoxelMap
-from robots.poses import as_pose, invert, transform_points
-from robots.shapes import Box, Shape
+from planners.edt import distance_to_mask
 
-
-@dataclass(frozen=True, eq=False)
-class Solid:
-    """A true solid: ``shape`` placed at world ``pose`` (4x4)."""
-
-    shape: Shape
-    pose: NDArray[np.float64]
-    name: str = "object"
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "pose", as_pose(self.pose, f"pose of {self.name}"))
-
-    def signed_distance(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Signed distance [m] of world points to the solid's surface."""
-        return self.shape.signed_distance(transform_points(invert(self.pose), points))
-
-    def world_bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """World AABB [m]."""
-        lo, hi = self.shape.local_bounds()
-        corners = np.array(np.meshgrid(*zip(lo, hi, strict=True))).reshape(3, -1).T
-        w = transform_points(self.pose, corners)
-        return w.min(axis=0), w.max(axis=0)
-
-
-def table_solid(top_z: float = 0.0, size: float = 4.0, thickness: float = 0.05) -> Solid:
-    """The table as a solid slab whose top face is at ``top_z`` [m]."""
-    pose = np.eye(4)
-    pose[2, 3] = top_z - 0.5 * thickness
-    return Solid(Box((size, size, thickness)), pose, "table")
-
-
-def surface_distance(solids: Sequence[Solid], points: NDArray[np.float64]) -> NDArray:
-    """Distance [m] from each point to the surface of the union of ``solids``.
-
-    Exact outside every solid; inside, the largest depth below a containing
-    solid's surface (a lower bound on the true distance where solids overlap).
-    """
-    sd = np.stack([s.signed_distance(points) for s in solids])
-    outside = np.all(sd >= 0.0, axis=0)
-    return np.where(outside, sd.min(axis=0), np.max(np.where(sd < 0, -sd, 0.0), axis=0))
-
-
-def _voxels_near(vmap: VoxelMap, solid: Solid, state: int) -> NDArray[np.int64]:
-    lo, hi = solid.world_bounds()
-    g = vmap.grid
-    ilo = np.clip(g.index_of(lo)[0] - 1, 0, g.shape)
-    ihi = np.clip(g.index_of(hi)[0] + 2, 0, g.shape)
-    if np.any(ihi <= ilo):
-        return np.empty((0, 3), dtype=np.int64)
-    d = vmap.dense(ilo, ihi)
-    return np.argwhere(d == state).astype(np.int64) + ilo
-
-
-def soundness_violations(vmap: VoxelMap, solids: Sequence[Solid]) -> int:
-    """Empty voxels whose centre lies inside any solid."""
-    bad = 0
-    for s in solids:
-        ijk = _voxels_near(vmap, s, State.EMPTY)
-        if len(ijk):
-            bad += int(np.count_nonzero(s.signed_distance(vmap.grid.centers(ijk)) < 0.0))
-    return bad
-
-
-def strict_soundness_violations(vmap: VoxelMap, solids: Sequence[Solid]) -> int:
-    """Empty voxels with any of 27 probe points inside a solid.
-
-    The probes are the centre, corners, edge and face midpoints of the voxel: a
-    stronger check than :func:`soundness_violations`.
-    """
-    offsets = np.array(np.meshgrid(*[[-0.5, 0.0, 0.5]] * 3)).reshape(3, -1).T
-    bad = 0
-    for s in solids:
-        ijk = _voxels_near(vmap, s, State.EMPTY)
-        if not len(ijk):
-            continue
-        c = vmap.grid.centers(ijk)
-        # a voxel whose centre is farther than its half diagonal cannot hold the solid
-        near = s.signed_distance(c) < 0.8660254037844387 * vmap.resolution
-        c = c[near]
-        if not len(c):
-            continue
-        probes = (c[:, None, :] + offsets[None] * vmap.resolution).reshape(-1, 3)
-        inside = (s.signed_distance(probes) < 0.0).reshape(len(c), -1).any(axis=1)
-        bad += int(np.count_nonzero(inside))
-    return bad
+#: ``coverage_5mm``'s distance [m] from a surface point to a Contact voxel's centre.
+COVERAGE_DISTANCE = 0.005
+#: ``coverage_5mm``'s band [m] over the table whose surface points are not counted.
+TABLE_BAND = 0.002
+_SQRT3_2 = 0.8660254037844386
 
 
 def contact_errors_mm(vmap: VoxelMap, solids: Sequence[Solid]) -> NDArray[np.float64]:
@@ -121,13 +45,6 @@ def contact_errors_mm(vmap: VoxelMap, solids: Sequence[Solid]) -> NDArray[np.flo
         return np.empty(0)
     d = surface_distance(solids, vmap.grid.centers(ijk)) - 0.5 * vmap.resolution
     return 1000.0 * np.maximum(d, 0.0)
-
-
-def surface_samples(solid: Solid, count: int = 20000, seed: int = 0) -> NDArray[np.float64]:
-    """Area-uniform world points on the solid's surface (deterministic for a seed)."""
-    tm: trimesh.Trimesh = solid.shape.to_trimesh()
-    pts, _ = trimesh.sample.sample_surface(tm, count, seed=seed)
-    return transform_points(solid.pose, np.asarray(pts))
 
 
 def coverage(
@@ -154,6 +71,41 @@ def coverage(
     return float(hit.mean())
 
 
+def coverage_within(vmap: VoxelMap, obj: Solid, states: Sequence[int],
+                    table_z: float | None = 0.0, distance: float = COVERAGE_DISTANCE,
+                    band: float = TABLE_BAND, count: int = 20000, seed: int = 0) -> float | None:
+    """Fraction of the object's surface samples within ``distance`` [m] of a voxel in ``states``.
+
+    Samples are area-uniform on the surface, those more than ``band`` [m] above the table
+    counted (None if there are none). Exact: the distance transform of the voxels in
+    ``states`` decides every sample it can (a sample lies within ``sqrt(3)/2`` voxel of its
+    voxel's centre), and the rest are measured against the voxel centres near them.
+    """
+    pts = surface_samples(obj, count, seed)
+    if table_z is not None:
+        pts = pts[pts[:, 2] > table_z + band]
+    if not len(pts):
+        return None
+    g = vmap.grid
+    mask = np.isin(vmap.dense(), np.asarray(states, dtype=np.uint8))
+    if not mask.any():
+        return 0.0
+    D = distance_to_mask(mask, g.resolution)  # centre to nearest marked centre [m]
+    ijk = np.clip(g.index_of(pts), 0, np.asarray(g.shape) - 1)
+    off = np.linalg.norm(pts - g.centers(ijk), axis=1)  # 0 .. sqrt(3)/2 voxel inside the grid
+    d = D[ijk[:, 0], ijk[:, 1], ijk[:, 2]]
+    hit = d + off <= distance
+    unsure = np.flatnonzero(~hit & (d - off <= distance))
+    reach = int(np.ceil(distance / g.resolution + _SQRT3_2)) + 1
+    for i in unsure:
+        lo = np.maximum(ijk[i] - reach, 0)
+        hi = np.minimum(ijk[i] + reach + 1, g.shape)
+        near = np.argwhere(mask[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]]) + lo
+        hit[i] = bool(len(near)) and float(
+            np.min(np.linalg.norm(g.centers(near) - pts[i], axis=1))) <= distance
+    return float(hit.mean())
+
+
 def free_coverage(vmap: VoxelMap, solids: Sequence[Solid]) -> float:
     """Fraction of free voxels in the target volume that are Empty."""
     counts = vmap.counts()
@@ -174,17 +126,36 @@ def free_coverage(vmap: VoxelMap, solids: Sequence[Solid]) -> float:
     return float(counts[State.EMPTY] / free) if free > 0 else 0.0
 
 
+#: The metrics that need the true solid (None in ``episode.json`` for a URDF object).
+SOLID_METRICS = (
+    "soundness_violations",
+    "soundness_violations_centre",
+    "contact_error_max_mm",
+    "contact_error_mean_mm",
+    "contact_error_p95_mm",
+    "coverage",
+    "coverage_5mm",
+    "coverage_5mm_bound",
+    "free_coverage",
+)
+
+
 def map_metrics(
     vmap: VoxelMap, obj: Solid, table_z: float | None = 0.0
 ) -> dict[str, float | int | None]:
-    """The map-derived part of ``episode.json``'s metrics."""
+    """The map-derived part of ``episode.json``'s metrics (:data:`SOLID_METRICS` and the size)."""
     solids = [obj] if table_z is None else [obj, table_solid(table_z)]
     err = contact_errors_mm(vmap, solids)
     return {
-        "soundness_violations": soundness_violations(vmap, solids),
+        "soundness_violations": cube_soundness_violations(vmap, solids),
+        "soundness_violations_centre": soundness_violations(vmap, solids),
         "contact_error_max_mm": float(err.max()) if len(err) else None,
         "contact_error_mean_mm": float(err.mean()) if len(err) else None,
+        "contact_error_p95_mm": float(np.percentile(err, 95)) if len(err) else None,
         "coverage": coverage(vmap, obj, table_z),
+        "coverage_5mm": coverage_within(vmap, obj, (State.CONTACT,), table_z),
+        "coverage_5mm_bound": coverage_within(
+            vmap, obj, (State.CONTACT, State.POSSIBLE_CONTACT), table_z),
         "free_coverage": free_coverage(vmap, [obj]),
         "contact_voxels": len(err),
         "map_nodes": vmap.node_count(),

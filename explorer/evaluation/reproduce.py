@@ -34,12 +34,12 @@ from explorer.evaluation.intersection import (
     face_lines,
     intersection_estimates,
 )
-from explorer.evaluation.metrics import Solid
+from explorer.evaluation.solids import Solid, placed_solid
+from explorer.exceptions import InvalidInputError
 from explorer.io.map_io import atomic_write, save_map
 from explorer.map.voxel_map import State
 from explorer.runtime.config import EpisodeConfig
 from explorer.sweeping.contact_sets import SetStatus
-from robots.shapes import Box, Cylinder
 
 #: Height [m] of the map's plane above the table.
 PLANE_Z = 0.12
@@ -105,13 +105,10 @@ def episode_config(name: str, budget: float = 600.0, noise: str = "none", seed: 
 
 def true_solid(result: EpisodeResult) -> Solid:
     """The object as placed (ground truth, for the metrics only)."""
-    p = result.object_placement
-    pose = np.eye(4)
-    c, s = np.cos(p.get("yaw", 0.0)), np.sin(p.get("yaw", 0.0))
-    pose[:2, :2] = [[c, -s], [s, c]]
-    pose[:3, 3] = p["position"]
-    shape = Box(tuple(p["size"])) if p["kind"] == "box" else Cylinder(p["radius"], p["height"])
-    return Solid(shape, pose, p["kind"])
+    solid = placed_solid(result.object_placement)
+    if solid is None:
+        raise InvalidInputError("the reproduction needs a primitive object, not a URDF")
+    return solid
 
 
 def baseline(result: EpisodeResult, min_angle_deg: float = 2.0) -> dict[str, Any]:

@@ -29,9 +29,13 @@ def test_run_writes_the_three_files_and_same_seed_gives_same_bytes(tmp_path, cap
     m = ep["metrics"]
     for key in (
         "soundness_violations",
+        "soundness_violations_centre",
         "contact_error_max_mm",
         "contact_error_mean_mm",
+        "contact_error_p95_mm",
         "coverage",
+        "coverage_5mm",
+        "coverage_5mm_bound",
         "contacts_detected",
         "false_contacts",
         "contact_sets_localized",

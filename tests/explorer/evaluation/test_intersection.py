@@ -13,7 +13,7 @@ from explorer.evaluation.intersection import (
     intersect_lines,
     intersection_estimates,
 )
-from explorer.evaluation.metrics import Solid
+from explorer.evaluation.solids import Solid
 from explorer.exceptions import InvalidInputError
 from robots.finger import FingerSpec
 from robots.kinematics import READY_Q, FingerArmKinematics

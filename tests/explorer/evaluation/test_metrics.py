@@ -3,16 +3,9 @@
 import numpy as np
 import pytest
 
-from explorer.evaluation.metrics import (
-    Solid,
-    contact_errors_mm,
-    coverage,
-    map_metrics,
-    soundness_violations,
-    strict_soundness_violations,
-    surface_distance,
-    table_solid,
-)
+from explorer.evaluation.metrics import contact_errors_mm, coverage, coverage_within, map_metrics
+from explorer.evaluation.solids import Solid, surface_distance, surface_samples, table_solid
+from explorer.evaluation.soundness import soundness_violations, strict_soundness_violations
 from explorer.map.voxel_map import State, VoxelMap
 from robots.poses import make_pose
 from robots.shapes import Box, Sphere
@@ -77,10 +70,41 @@ def test_coverage_of_a_fully_contacted_surface_is_one():
     assert coverage(vmap, ball, table_z=None) == pytest.approx(0.5, abs=0.03)
 
 
+def _brute_coverage(vmap, solid, states, table_z, distance=0.005, band=0.002):
+    pts = surface_samples(solid)
+    pts = pts[pts[:, 2] > table_z + band]
+    c = vmap.grid.centers(np.argwhere(np.isin(vmap.dense(), states)))
+    d = np.sqrt(((pts[:, None, :] - c[None]) ** 2).sum(-1)).min(axis=1)
+    return float((d <= distance).mean())
+
+
+def test_coverage_5mm_counts_surface_points_within_5mm_of_a_contact_centre():
+    vmap = VoxelMap.from_bounds([-0.03, -0.03, 0.0], [0.03, 0.03, 0.05], RES)
+    box = Solid(Box((0.04, 0.04, 0.04)), make_pose(None, [0.0, 0.0, 0.02]), "box")
+    g = vmap.grid
+    # a contact strip 1 mm off the +x face, 10 mm wide, and a possible contact off the top
+    strip = g.index_of([[0.0205, y, z] for y in np.arange(-0.005, 0.0051, RES)
+                        for z in np.arange(0.01, 0.03, RES)])
+    top = g.index_of([[x, y, 0.0405] for x in np.arange(-0.01, 0.011, RES)
+                      for y in np.arange(-0.01, 0.011, RES)])
+    vmap.set_states(strip, State.CONTACT)
+    vmap.set_states(top, State.POSSIBLE_CONTACT)
+    only = coverage_within(vmap, box, (State.CONTACT,), 0.0)
+    both = coverage_within(vmap, box, (State.CONTACT, State.POSSIBLE_CONTACT), 0.0)
+    assert only == _brute_coverage(vmap, box, (State.CONTACT,), 0.0)
+    assert both == _brute_coverage(vmap, box, (State.CONTACT, State.POSSIBLE_CONTACT), 0.0)
+    # the strip and its 5 mm band cover (20 x 30 mm) of the box's 8000 mm^2 above the table band
+    assert only == pytest.approx(20 * 30 / (4 * 40 * 38 + 40 * 40), abs=0.01)
+    assert both > only
+    m = map_metrics(vmap, box)
+    assert m["coverage_5mm"] == only and m["coverage_5mm_bound"] == both
+
+
 def test_metrics_without_contacts_are_null_not_invented():
     vmap, box = _box_world()
     m = map_metrics(vmap, box)
     assert m["contact_error_max_mm"] is None and m["contact_error_mean_mm"] is None
-    assert m["coverage"] == 0.0
+    assert m["contact_error_p95_mm"] is None
+    assert m["coverage"] == 0.0 and m["coverage_5mm"] == 0.0
     assert m["soundness_violations"] == 0
     assert m["map_nodes"] == 1

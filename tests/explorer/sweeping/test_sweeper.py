@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from explorer.evaluation.metrics import Solid, strict_soundness_violations
+from explorer.evaluation.solids import Solid
+from explorer.evaluation.soundness import strict_soundness_violations
 from explorer.exceptions import InvalidInputError
 from explorer.map.voxel_map import Grid, State, VoxelMap
 from explorer.sweeping.contact_sets import SetStatus
