@@ -10,7 +10,8 @@ nbclient = pytest.importorskip("nbclient")
 NOTEBOOKS = sorted((Path(__file__).parents[1] / "notebooks").glob("*.ipynb"))
 
 #: Files each notebook's code writes in its working folder (paths relative to it).
-_EPISODE = ("episode.json", "map.npz", "map.png")  # explorer.evaluation.episodes.write_outputs
+# (explorer.evaluation.episodes.write_outputs)
+_EPISODE = ("episode.json", "map.npz", "map.png", "object.obj")
 WRITES = {
     "01_quickstart": [f"runs/quickstart/{f}" for f in _EPISODE],
     "02_custom_cost": [],

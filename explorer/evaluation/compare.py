@@ -108,7 +108,7 @@ def run_compare_task(task: dict[str, Any], out_dir: str) -> dict[str, Any]:
     row: dict[str, Any] = {"id": t.id, "object": t.object, "strategy": t.strategy,
                            "cost": t.cost, "seed": t.seed, "noise": t.noise, "label": t.label}
     try:
-        from explorer.evaluation.episodes import run_episode
+        from explorer.evaluation.episodes import run_episode, write_episode
         from explorer.runtime.config import EpisodeConfig, parse_object
         from explorer.strategies import make_strategy
         from explorer.strategies.recorded import RecordedStrategy
@@ -122,9 +122,7 @@ def run_compare_task(task: dict[str, Any], out_dir: str) -> dict[str, Any]:
         samples = recorder.samples
         curve = coverage_curve(samples, result.object_placement, result.target, t.resolution)
         curve.append((float(result.metrics["sim_time_s"]), float(result.metrics["coverage"] or 0)))
-        folder.mkdir(parents=True, exist_ok=True)
-        text = json.dumps(result.episode_json(), indent=2, sort_keys=True) + "\n"
-        atomic_write(folder / "episode.json", lambda f: f.write(text.encode()))
+        write_episode(result, folder)
         lines = "t_s,coverage\n" + "".join(f"{a:.3f},{b:.6f}\n" for a, b in curve)
         atomic_write(folder / "curve.csv", lambda f: f.write(lines.encode()))
         row.update({k: result.metrics.get(k) for k in COLUMNS if k in result.metrics})

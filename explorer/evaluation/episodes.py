@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from explorer.evaluation.metrics import SOLID_METRICS, map_metrics
-from explorer.evaluation.solids import Solid
+from explorer.evaluation.solids import Solid, placed_solid, world_mesh
 from explorer.io.figures import plot_map
 from explorer.io.map_io import atomic_write, save_map
 from explorer.map.voxel_map import State, VoxelMap
@@ -30,6 +30,9 @@ from explorer.runtime.episode import EpisodeRuntime, drive
 from explorer.runtime.strategy import Strategy
 from explorer.strategies import make_strategy
 from explorer.sweeping.sweeper import Sweeper
+
+#: The file beside ``episode.json`` that holds the true object (world frame [m]).
+OBJECT_MESH = "object.obj"
 
 #: The metrics every table shows first, in this order (``explorer run``'s summary,
 #: ``explorer batch``'s and ``explorer compare``'s columns).
@@ -78,6 +81,8 @@ class EpisodeResult:
             "object": self.object_placement,
             "strategy": self.strategy,
             "target_volume": {"lo": self.target[0], "hi": self.target[1]},
+            # the true object, written beside by write_episode (no solid for a URDF)
+            "object_mesh": None if self.object_placement.get("kind") == "urdf" else OBJECT_MESH,
             "sweeper_margin_m": self.margin,
             "sweeper_tip_margin_m": self.tip_margin,
             "metrics": self.metrics,
@@ -151,17 +156,37 @@ def ground_truth_metrics(rt: EpisodeRuntime) -> dict[str, Any]:
     return out
 
 
+def write_episode(result: EpisodeResult, out: Path) -> dict[str, Path]:
+    """Write ``object.obj`` and then ``episode.json``, which names it; returns the paths.
+
+    ``object.obj`` is the true object as placed (world frame [m], see
+    :func:`~explorer.evaluation.solids.world_mesh`), for tools outside this project to
+    evaluate the map against; a URDF object has none (``"object_mesh": null``).
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    doc = result.episode_json()
+    files = {}
+    if doc["object_mesh"] is not None:
+        solid = placed_solid(result.object_placement)
+        assert solid is not None  # every kind but "urdf" has one
+        obj = str(world_mesh(solid).export(file_type="obj")).encode()
+        atomic_write(out / OBJECT_MESH, lambda f: f.write(obj))
+        files["object"] = out / OBJECT_MESH
+    text = json.dumps(doc, indent=2, sort_keys=True) + "\n"
+    atomic_write(out / "episode.json", lambda f: f.write(text.encode()))
+    files["episode"] = out / "episode.json"
+    return files
+
+
 def write_outputs(result: EpisodeResult, out: Path, figure: bool = True) -> dict[str, Path]:
-    """Write ``map.npz``, ``map.png`` (unless not ``figure``) and, last, ``episode.json``."""
+    """Write ``map.npz``, ``map.png`` (unless not ``figure``), ``object.obj``, ``episode.json``."""
     out.mkdir(parents=True, exist_ok=True)
     files = {"map": save_map(out / "map.npz", result.map, result.sweeper.sets)}
     if figure:
         files["figure"] = plot_map(
             result.map, result.sweeper.sets, out / "map.png", title=_title(result)
         )
-    text = json.dumps(result.episode_json(), indent=2, sort_keys=True) + "\n"
-    atomic_write(out / "episode.json", lambda f: f.write(text.encode()))
-    files["episode"] = out / "episode.json"
+    files.update(write_episode(result, out))
     return files
 
 

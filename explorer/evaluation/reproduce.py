@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from explorer.evaluation.episodes import EpisodeResult, run_episode
+from explorer.evaluation.episodes import EpisodeResult, run_episode, write_episode
 from explorer.evaluation.intersection import (
     baseline_figures,
     estimate_errors,
@@ -191,8 +191,8 @@ def reproduce_jentoft2011(
             if noise == "none":
                 results[name] = result
                 sub = out / name
-                _write_json(sub / "episode.json", result.episode_json())
                 save_map(sub / "map.npz", result.map, result.sweeper.sets)
+                write_episode(result, sub)
                 table["objects"][name] = {"paper": PAPER[name], **row}
             else:
                 table["extra_rows"].append({"object": name, "noise": noise, **row})

@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 import pytest
+import trimesh
 
 from explorer import cli
 from explorer.exceptions import InvalidInputError
@@ -17,13 +18,14 @@ from explorer.runtime.config import parse_object
 FAST = ["--strategy", "random", "--budget", "2", "--quiet"]
 
 
-def test_run_writes_the_three_files_and_same_seed_gives_same_bytes(tmp_path, capsys):
+def test_run_writes_the_four_files_and_same_seed_gives_same_bytes(tmp_path, capsys):
     a, b = tmp_path / "a", tmp_path / "b"
     assert cli.main(["run", *FAST, "--seed", "3", "--noise", "paper", "--out", str(a)]) == 0
     out = capsys.readouterr().out
     assert "soundness_violations" in out and str(a) in out
     assert cli.main(["run", *FAST, "--seed", "3", "--noise", "paper", "--out", str(b)]) == 0
-    assert sorted(p.name for p in a.iterdir()) == ["episode.json", "map.npz", "map.png"]
+    assert sorted(p.name for p in a.iterdir()) == [
+        "episode.json", "map.npz", "map.png", "object.obj"]
     assert (a / "map.npz").read_bytes() == (b / "map.npz").read_bytes()
     ep = json.loads((a / "episode.json").read_text())
     m = ep["metrics"]
@@ -57,6 +59,16 @@ def test_run_writes_the_three_files_and_same_seed_gives_same_bytes(tmp_path, cap
     assert ep["object"]["kind"] == "box" and len(ep["object"]["position"]) == 3
     arrays = read_map_arrays(a / "map.npz")
     assert arrays["states"].dtype == np.uint8
+    # the true object as placed, world frame, named in episode.json, for outside tools
+    assert ep["object_mesh"] == "object.obj"
+    mesh = trimesh.load(a / "object.obj", force="mesh")
+    assert mesh.is_watertight
+    half = 0.5 * np.asarray(ep["object"]["size"])
+    centre = np.asarray(ep["object"]["position"])
+    if abs(ep["object"].get("yaw", 0.0)) < 1e-12:
+        np.testing.assert_allclose(mesh.bounds, [centre - half, centre + half], atol=1e-9)
+    np.testing.assert_allclose(mesh.volume, np.prod(2 * half), rtol=1e-9)
+    np.testing.assert_allclose(mesh.centroid, centre, atol=1e-9)
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,65 @@
+"""``object.obj`` beside ``episode.json``: the true object as placed, for outside tools."""
+
+import json
+
+import numpy as np
+import pytest
+import trimesh
+
+from explorer.evaluation.episodes import run_episode, write_episode
+from explorer.evaluation.metrics import SOLID_METRICS
+from explorer.evaluation.solids import Solid, placed_solid, world_mesh
+from explorer.runtime.config import EpisodeConfig, parse_object
+from robots.poses import make_pose, rotation_about
+from robots.shapes import Cylinder, Sphere
+
+
+@pytest.mark.parametrize("shape", [Cylinder(0.06, 0.1), Cylinder(0.012, 0.2), Sphere(0.06),
+                                   Sphere(0.015)])
+def test_exported_curves_lie_within_two_hundredths_of_a_mm_inside_the_surface(shape):
+    pose = make_pose(rotation_about([0, 0, 1], 0.7), [0.5, -0.1, 0.05])
+    solid = Solid(shape, pose)
+    tm = world_mesh(solid)
+    assert tm.is_watertight
+    pts, _ = trimesh.sample.sample_surface(tm, 20000, seed=1)
+    sd = solid.signed_distance(np.concatenate([pts, tm.vertices, tm.triangles_center]))
+    assert sd.max() <= 1e-9  # inscribed: never outside the true solid
+    assert sd.min() >= -2e-5  # and within 0.02 mm of its surface
+
+
+def _episode(obj: str, tmp_path):
+    cfg = EpisodeConfig(object=parse_object(obj), strategy="random", budget=0.5, seed=1)
+    result = run_episode(cfg)
+    return result, write_episode(result, tmp_path)
+
+
+def test_a_mesh_object_is_written_in_the_world_frame(tmp_path):
+    _, files = _episode("u_channel", tmp_path)
+    doc = json.loads(files["episode"].read_text())
+    assert doc["object_mesh"] == "object.obj" and files["object"] == tmp_path / "object.obj"
+    written = trimesh.load(tmp_path / "object.obj", force="mesh")
+    solid = placed_solid(doc["object"])
+    assert solid is not None and written.is_watertight
+    # every written vertex is on the placed solid's surface, and the volumes agree
+    assert np.abs(solid.signed_distance(np.asarray(written.vertices))).max() < 1e-9
+    truth = solid.shape.to_trimesh()
+    np.testing.assert_allclose(written.volume, truth.volume, rtol=1e-9)
+
+
+def test_a_urdf_object_has_no_mesh_and_null_solid_metrics(tmp_path):
+    urdf = tmp_path / "thing.urdf"
+    urdf.write_text(
+        '<robot name="thing"><link name="base"><collision><geometry>'
+        '<box size="0.05 0.05 0.05"/></geometry></collision>'
+        '<inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>'
+        "</inertial></link></robot>"
+    )
+    out = tmp_path / "out"
+    _, files = _episode(str(urdf), out)
+    doc = json.loads(files["episode"].read_text())
+    assert doc["object_mesh"] is None and "object" not in files
+    assert sorted(p.name for p in out.iterdir()) == ["episode.json"]
+    for key in SOLID_METRICS:
+        assert doc["metrics"][key] is None, key
+    # what needs no ground truth is still counted
+    assert doc["metrics"]["contact_voxels"] >= 0 and doc["metrics"]["map_nodes"] >= 1
