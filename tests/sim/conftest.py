@@ -4,6 +4,7 @@ import trimesh
 
 from robots.kinematics import FingerArmKinematics
 from robots.shapes import l_block
+from tests.object_files import CUBE_URDF
 
 
 @pytest.fixture(scope="session")
@@ -19,12 +20,7 @@ def mesh_files(tmp_path):
     stl = tmp_path / "box.stl"
     trimesh.creation.box(extents=(0.04, 0.04, 0.04)).export(stl)
     urdf = tmp_path / "thing.urdf"
-    urdf.write_text(
-        '<robot name="thing"><link name="base"><collision><geometry>'
-        '<box size="0.05 0.05 0.05"/></geometry></collision>'
-        '<inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>'
-        "</inertial></link></robot>"
-    )
+    urdf.write_text(CUBE_URDF)
     garbage = tmp_path / "garbage.obj"
     garbage.write_text("this is not a mesh\n")
     bad_urdf = tmp_path / "bad.urdf"

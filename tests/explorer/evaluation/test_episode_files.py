@@ -12,6 +12,7 @@ from explorer.evaluation.solids import Solid, placed_solid, world_mesh
 from explorer.runtime.config import EpisodeConfig, parse_object
 from robots.poses import make_pose, rotation_about
 from robots.shapes import Cylinder, Sphere
+from tests.object_files import CUBE_URDF
 
 
 @pytest.mark.parametrize("shape", [Cylinder(0.06, 0.1), Cylinder(0.012, 0.2), Sphere(0.06),
@@ -48,12 +49,7 @@ def test_a_mesh_object_is_written_in_the_world_frame(tmp_path):
 
 def test_a_urdf_object_has_no_mesh_and_null_solid_metrics(tmp_path):
     urdf = tmp_path / "thing.urdf"
-    urdf.write_text(
-        '<robot name="thing"><link name="base"><collision><geometry>'
-        '<box size="0.05 0.05 0.05"/></geometry></collision>'
-        '<inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>'
-        "</inertial></link></robot>"
-    )
+    urdf.write_text(CUBE_URDF)
     out = tmp_path / "out"
     _, files = _episode(str(urdf), out)
     doc = json.loads(files["episode"].read_text())
