@@ -4,9 +4,9 @@ from sim.control import JointPath, PathFollower
 from sim.exceptions import CommandError, ObjectPlacementError, ObjectSpecError, SimError
 from sim.noise import NOISE_PRESETS, NoiseModel, worst_case_link_error
 from sim.objects import KINDS, PlacedObject, build_shape
+from sim.observation import Observation
 from sim.world import (
     CONTACT_PENETRATION_TOLERANCE,
-    Observation,
     RigidCollision,
     World,
     WorldOptions,

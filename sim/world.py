@@ -30,6 +30,7 @@ from sim.control import JointPath, PathFollower
 from sim.exceptions import OptionsError
 from sim.noise import NoiseModel, UniformStream
 from sim.objects import PlacedObject, check_clear_of, create_object
+from sim.observation import Observation
 
 #: Observed bound [m] on how far the distal link penetrates an object it presses on at
 #: the default settings, while the deflection is within the joint limits (measured
@@ -50,23 +51,6 @@ END_STOP_DAMPING = 4e-3
 #: limits: the compliance is used up, so the contact is as catastrophic as a rigid one.
 END_STOP_LINK = "finger_end_stop"
 _END_STOP = -100
-
-
-@dataclass(frozen=True, slots=True)
-class Observation:
-    """Sensor readings only (noise applied).
-
-    Attributes:
-        t: time stamp [s] of the reading (held readings keep their old stamp).
-        q_arm: arm encoder readings (7,) [rad].
-        finger_angles: compliant-joint deflection readings (2,) [rad], about
-            the proximal x axis, then the rotated y axis.
-
-    """
-
-    t: float
-    q_arm: NDArray[np.float64] = field(repr=False)
-    finger_angles: NDArray[np.float64] = field(repr=False)
 
 
 @dataclass(frozen=True)

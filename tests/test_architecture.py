@@ -1,5 +1,6 @@
 """The architecture of DESIGN.md holds: import contracts, package exports, small files."""
 
+import ast
 import importlib
 import shutil
 import subprocess
@@ -47,8 +48,23 @@ def test_the_contracts_say_what_design_says():
     assert forbidden[("robots",)] == {"sim", "planners", "explorer"}
     assert forbidden[("sim",)] == {"planners", "explorer"}
     assert forbidden[("planners",)] == {"sim", "explorer"}
+    # the agent's side never touches the simulator: no pybullet, no World, no placed objects
+    simulator = forbidden[("explorer.strategies", "planners")]
+    assert simulator == {"pybullet", "sim.world", "sim.objects"}
     (acyclic,) = by_type["acyclic_siblings"]
     assert set(acyclic["ancestors"]) == set(PACKAGES)
+
+
+def test_strategies_and_planners_never_read_the_worlds_objects():
+    """No code on the agent's side names a World or reads an ``.objects`` attribute."""
+    offenders = []
+    for top in (ROOT / "explorer" / "strategies", ROOT / "planners"):
+        for path in sorted(top.rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text(), str(path))):
+                if (isinstance(node, ast.Attribute) and node.attr == "objects") or (
+                        isinstance(node, ast.Name) and node.id == "World"):
+                    offenders.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+    assert offenders == []
 
 
 def _isort(name: str) -> tuple[int, str]:

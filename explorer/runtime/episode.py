@@ -27,7 +27,8 @@ from explorer.sweeping.sweeper import Sweeper, SweeperOptions
 from robots.kinematics import FingerArmKinematics
 from robots.poses import invert
 from sim.noise import NoiseModel, worst_case_link_error
-from sim.world import Observation, World, WorldOptions
+from sim.observation import Observation
+from sim.world import World, WorldOptions
 
 #: How far [m] pybullet lets a finger link sink into an object it presses on so that
 #: the compliant joint bends (measured: 0.06 mm; see sim's tests). A contact force

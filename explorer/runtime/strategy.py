@@ -27,7 +27,7 @@ if TYPE_CHECKING:
     from robots.finger import FingerSpec
     from robots.kinematics import FingerArmKinematics
     from sim.control import JointPath
-    from sim.world import Observation
+    from sim.observation import Observation
 
 
 class Done:

@@ -32,7 +32,7 @@ from explorer.runtime.strategy import DONE, Done, Strategy, StrategyContext, Tic
 from explorer.strategies.registry import strategy_class
 from explorer.sweeping.sweeper import Sweeper
 from sim.control import JointPath
-from sim.world import Observation
+from sim.observation import Observation
 
 
 class _Watch(Strategy):

@@ -44,7 +44,7 @@ from explorer.strategies.sites import Z_AXIS, Site
 from explorer.sweeping.sweeper import Sweeper
 from robots.hand import panda_hand_geometry
 from sim.control import JointPath
-from sim.world import Observation
+from sim.observation import Observation
 
 
 def cover(a: float, b: float, width: float) -> list[float]:

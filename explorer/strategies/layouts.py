@@ -24,7 +24,7 @@ from explorer.runtime.strategy import StrategyContext
 from explorer.strategies.probes import ProbeExecutor, ProbeOptions
 from explorer.strategies.sites import Z_AXIS, Segment, Site, Variant
 from robots.finger import FingerSpec
-from sim.world import Observation
+from sim.observation import Observation
 
 #: Faces of the object's box: name -> (world axis, sign of the outward normal).
 FACES: dict[str, tuple[int, float]] = {

@@ -45,7 +45,7 @@ from planners.geometry import ArmGeometry
 from robots.finger import FingerSpec
 from robots.kinematics import IkOptions
 from sim.control import JointPath
-from sim.world import Observation
+from sim.observation import Observation
 
 #: An IK target: a distal pose (4x4) and the finger angles (2,) it is held at (None: 0).
 _Target = tuple[NDArray[np.float64], NDArray[np.float64] | None]

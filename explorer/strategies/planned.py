@@ -64,7 +64,7 @@ from planners.objective import path_cost
 from planners.planner import JointSpacePlanner, PlannerOptions
 from planners.validity import ValidityOptions
 from sim.control import JointPath
-from sim.world import Observation
+from sim.observation import Observation
 
 #: The default objective: narrow open sets first, then explore, on short paths.
 DEFAULT_COST = "narrowing=5,frontier=1,path_length=1"

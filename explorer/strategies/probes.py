@@ -43,7 +43,7 @@ from explorer.strategies.sites import (
 )
 from robots.finger import FingerSpec, deflection_angle
 from sim.control import JointPath
-from sim.world import Observation
+from sim.observation import Observation
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ from explorer.sweeping.sweeper import Sweeper
 from robots.finger import FingerSpec
 from robots.poses import make_pose, random_rotation
 from sim.control import JointPath
-from sim.world import Observation
+from sim.observation import Observation
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ from explorer.map.voxel_map import State
 from explorer.runtime.strategy import DONE, Done, Strategy, StrategyContext, Tick
 from explorer.sweeping.sweeper import Sweeper
 from sim.control import JointPath
-from sim.world import Observation
+from sim.observation import Observation
 
 
 class RecordedStrategy(Strategy):

@@ -42,7 +42,7 @@ from explorer.strategies.layouts import (
 from explorer.strategies.probes import ProbeOptions
 from explorer.sweeping.sweeper import Sweeper
 from sim.control import JointPath
-from sim.world import Observation
+from sim.observation import Observation
 
 
 @dataclass(frozen=True)
