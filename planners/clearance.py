@@ -21,6 +21,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from planners import kernels as _kernels_module
 from planners.geometry import ArmGeometry
+from planners.map_view import EMPTY, MapSnapshot
+from planners.validity import DistanceField
 
 _kernels: Any = _kernels_module  # numba dispatchers are untyped
 
@@ -134,3 +136,49 @@ def rigid_gap(geometry: ArmGeometry, q: ArrayLike,
     above = geometry.rigid_above_table
     to_table = c[above, 2] - r[above] - table_z
     return float(min(to_object.min(), to_table.min(initial=np.inf)))
+
+
+class EmptyClearance:
+    """Whether the rigid bodies (and the distal link) stay in Empty voxels of a map.
+
+    The rule of :mod:`planners.validity` for rigid links, for single
+    configurations: every sphere of a body's cover keeps ``clearance`` [m] from
+    every voxel of the target volume that is not Empty (space outside the target
+    volume is free: the object is inside it), bounded below through the pooled
+    distance field of :class:`planners.validity.DistanceField`. The bodies the table
+    rule checks keep ``clearance`` above ``table_z`` too. Empty voxels stay Empty
+    (the sweeper never takes one back), so a configuration passed on an older
+    snapshot stays passed.
+
+    Args:
+        geometry: the arm model (sphere covers, table rule).
+        snapshot: the map of this check.
+        clearance: the gap [m] to keep from non-Empty voxels and the table.
+        table_z: height [m] of the table top.
+        cell: cell edge [m] the blocked voxels are pooled into (rounded up to voxels).
+    """
+
+    def __init__(self, geometry: ArmGeometry, snapshot: MapSnapshot, clearance: float,
+                 table_z: float = 0.0, cell: float = 0.002) -> None:
+        self.geometry = geometry
+        self.clearance = float(clearance)
+        self.field = DistanceField.of(snapshot, snapshot.states != EMPTY,
+                                      max(cell, snapshot.resolution))
+        self._rigid_need = geometry.rigid.radius + self.clearance
+        self._distal_need = geometry.distal.radius + self.clearance
+        self._above = geometry.rigid_above_table
+        self._zmin = float(table_z) + self.clearance
+
+    def rigid_ok(self, q: ArrayLike) -> bool:
+        """Whether every rigid body at ``q`` (7,) [rad] is in Empty space, clear of the table."""
+        g = self.geometry
+        c = g.rigid.world(g.joint_frames(np.asarray(q, dtype=np.float64).reshape(1, 7)))[0]
+        if np.any(c[self._above, 2] - self._rigid_need[self._above] < self._zmin):
+            return False
+        return bool(np.all(self.field.lower_bound(c) > self._rigid_need))
+
+    def distal_ok(self, q: ArrayLike) -> bool:
+        """Whether the distal link at ``q`` (7,) [rad], straight, is in Empty space."""
+        g = self.geometry
+        c = g.distal.world(g.joint_frames(np.asarray(q, dtype=np.float64).reshape(1, 7)))[0]
+        return bool(np.all(self.field.lower_bound(c) > self._distal_need))

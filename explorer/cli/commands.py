@@ -68,7 +68,7 @@ def episode_config_of(args: argparse.Namespace) -> Any:
     obj = parse_object(args.object, args.position, args.yaw, args.scale)
     cfg = episode_config(
         obj, args.strategy, args.cost, args.budget, args.resolution, args.seed, args.noise,
-        parse_friction(args.friction_cone),
+        parse_friction(args.friction_cone), getattr(args, "target", None),
     )  # fmt: skip
     make_strategy(cfg.strategy, **cfg.strategy_options)  # fail early on a bad name or options
     return cfg

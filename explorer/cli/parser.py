@@ -43,6 +43,10 @@ def _run(sub: Sub) -> None:
                    "set to where a single contact with friction <= MU could have bent the joint "
                    "the measured way (default 1.0); none: every candidate, as the paper's "
                    "Algorithm 1")
+    r.add_argument("--target", type=float, nargs=6, metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
+                   help="the target volume [m], a box that holds the object (default: the "
+                   "object's box grown on each side by 10-40 mm drawn from the seed, as a "
+                   "camera would give it)")
     r.add_argument("--out", default=None,
                    help="output folder (default runs/<object>-<strategy>-seed<N>)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -47,7 +47,7 @@ def summary(result: EpisodeResult, files: dict[str, Path]) -> str:
         lines.append(
             f"note: the budget ended the {result.strategy.get('name')} strategy's plan early "
             f"({result.strategy.get('probes_started')} of {result.strategy.get('probes_planned')} "
-            "probes and lines started); give it a longer --budget"
+            "probes and lines laid out so far started); give it a longer --budget"
         )
     pen = result.metrics.get("finger_penetration_max_mm")
     allowed = 1000.0 * (result.margin + result.tip_margin)

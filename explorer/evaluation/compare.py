@@ -10,7 +10,8 @@ run once with no cost. Written to ``out_dir``:
 - ``episodes/<id>/episode.json`` and ``curve.csv`` (coverage against simulated time),
 - ``compare.csv``: one row per episode (the batch table's columns),
 - ``compare.md``: per object and strategy, medians over seeds of coverage, ratios
-  to the ``random`` and ``scripted`` baselines, and the worst rigid collisions,
+  to the ``random_probes`` baseline (guarded, held to the same rules) and to
+  ``scripted``, and the worst rigid collisions,
   soundness violations and median planning time,
 - ``coverage_time.png``: median coverage against simulated time per strategy
   (one panel per object).
@@ -34,6 +35,8 @@ import numpy as np
 from explorer.evaluation.batch import COLUMNS
 from explorer.io.map_io import atomic_write
 
+#: The strategies whose coverage the others are divided by, in the table's order.
+BASELINES = ("random_probes", "scripted")
 #: Simulated time [s] between coverage samples.
 SAMPLE_INTERVAL = 1.0
 
@@ -228,7 +231,8 @@ def summarize(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                 default=None),
             "localized_median": _median([r.get("contact_sets_localized") for r in ok]),
         }
-        for b in ("random", "scripted"):
+        # ``random`` (unguarded) is a crash reference, never a denominator
+        for b in BASELINES:
             ref = base.get((o, b))
             entry[f"vs_{b}"] = (cov / ref if cov is not None and ref else None)
         out.append(entry)
@@ -245,7 +249,8 @@ def _fmt(v: Any, spec: str = ".4f") -> str:
 
 def markdown(summary: Sequence[dict[str, Any]], budget: float, seeds: Sequence[int]) -> str:
     """The comparison table in Markdown."""
-    head = ("| object | strategy | episodes | coverage (median) | coverage (min) | x random "
+    head = ("| object | strategy | episodes | coverage (median) | coverage (min) "
+            "| x random_probes "
             "| x scripted | localized (median) | rigid collisions (max) "
             "| soundness violations (max) | finger penetration [mm] (max) "
             "| planning p50 [s] (max) |\n"
@@ -257,7 +262,7 @@ def markdown(summary: Sequence[dict[str, Any]], budget: float, seeds: Sequence[i
             f"| {e['object']} | {e['label']} | {e['episodes']}"
             f"{' (' + str(e['failed']) + ' failed)' if e['failed'] else ''} "
             f"| {_fmt(e['coverage_median'])} | {_fmt(e['coverage_min'])} "
-            f"| {_fmt(e['vs_random'], '.2f')} | {_fmt(e['vs_scripted'], '.2f')} "
+            f"| {_fmt(e['vs_random_probes'], '.2f')} | {_fmt(e['vs_scripted'], '.2f')} "
             f"| {_fmt(e['localized_median'], '.1f')} | {_fmt(e['rigid_collisions_max'])} "
             f"| {_fmt(e['soundness_violations_max'])} "
             f"| {_fmt(e['finger_penetration_max_mm'], '.2f')} "

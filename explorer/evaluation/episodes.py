@@ -70,6 +70,7 @@ class EpisodeResult:
     target: tuple[list[float], list[float]]
     trace: dict[str, NDArray[np.float64]] | None = None
     tip_margin: float = 0.0
+    target_prior: dict[str, Any] | None = None
 
     def episode_json(self) -> dict[str, Any]:
         """The contents of ``episode.json``."""
@@ -81,6 +82,8 @@ class EpisodeResult:
             "object": self.object_placement,
             "strategy": self.strategy,
             "target_volume": {"lo": self.target[0], "hi": self.target[1]},
+            # how the target volume was made (explorer.runtime.prior): all the agent knew
+            "target_prior": self.target_prior,
             # the true object, written beside by write_episode (no solid for a URDF)
             "object_mesh": None if self.object_placement.get("kind") == "urdf" else OBJECT_MESH,
             "sweeper_margin_m": self.margin,
@@ -113,6 +116,7 @@ def run_episode(
         metrics = ground_truth_metrics(rt)
         vmap, sweeper, margin, tip_margin = rt.map, rt.sweeper, rt.margin, rt.tip_margin
         lo, hi = rt.target_lo, rt.target_hi
+        prior = rt.prior.to_json()
     planning = strategy.planning_times
     metrics.update(
         {
@@ -135,6 +139,7 @@ def run_episode(
         target=(lo.tolist(), hi.tolist()),
         trace=loop.trace,
         tip_margin=tip_margin,
+        target_prior=prior,
     )
 
 

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from explorer.exceptions import InvalidInputError
+from explorer.runtime.prior import PRIOR_MARGIN_RANGE, check_box, check_margin_range
 
 #: Default dimensions [m] of the primitives when ``--object`` names only the kind.
 DEFAULT_DIMENSIONS = {"box": [0.06, 0.04, 0.08], "cylinder": [0.025, 0.08], "sphere": [0.03]}
@@ -94,9 +95,12 @@ class EpisodeConfig:
         resolution: voxel edge [m].
         seed: seed of everything random (noise, strategy).
         noise: sensor noise preset name (``none``, ``paper``, ``paper15``).
-        target_margin: the target volume is the object's bounding box grown by this [m]
-            (the stand-in for the vision system), cut at the table top.
-        target: explicit target volume ``[[x0, y0, z0], [x1, y1, z1]]`` [m], or None.
+        target_prior: the range ``(low, high)`` [m] from which each side of the
+            object's bounding box is grown, independently and seeded, to make the
+            target volume when none is given (the stand-in for the vision system;
+            :mod:`explorer.runtime.prior`), cut at the table top.
+        target: explicit target volume ``[[x0, y0, z0], [x1, y1, z1]]`` [m], or None;
+            it must hold the whole object.
         margin: sweeper safety margin [m]; None derives it from the noise bound
             and the simulator's penetration bound.
         span_threshold: contact-set extent classified as localized [m].
@@ -123,7 +127,7 @@ class EpisodeConfig:
     resolution: float = 0.001
     seed: int = 0
     noise: str = "none"
-    target_margin: float = 0.04
+    target_prior: tuple[float, float] = PRIOR_MARGIN_RANGE
     target: tuple[tuple[float, ...], tuple[float, ...]] | None = None
     margin: float | None = None
     span_threshold: float = 0.040
@@ -145,6 +149,14 @@ class EpisodeConfig:
             raise InvalidInputError(
                 f"resolution must be a positive length [m], got {self.resolution!r}"
             )
+        object.__setattr__(self, "target_prior", check_margin_range(self.target_prior))
+        if self.target is not None:
+            if len(self.target) != 2:
+                raise InvalidInputError(
+                    f"target must be [[x0, y0, z0], [x1, y1, z1]] [m], got {self.target!r}"
+                )
+            lo, hi = check_box(*self.target, what="target")
+            object.__setattr__(self, "target", (tuple(lo.tolist()), tuple(hi.tolist())))
         if self.resolution < 0.0002:
             raise InvalidInputError(f"resolution {self.resolution} m is finer than 0.2 mm")
 
@@ -153,6 +165,9 @@ class EpisodeConfig:
         d = asdict(self)
         d["object"] = dict(self.object)
         d["strategy_options"] = dict(self.strategy_options)
+        d["target_prior"] = list(self.target_prior)
+        if self.target is not None:
+            d["target"] = [list(v) for v in self.target]
         return d
 
 
@@ -165,8 +180,18 @@ def episode_config(
     seed: int,
     noise: str,
     friction_cone: float | None = EpisodeConfig.friction_cone,
+    target: Sequence[float] | None = None,
 ) -> EpisodeConfig:
-    """The episode of a parsed object spec; a cost (if any) goes to the strategy."""
+    """The episode of a parsed object spec; a cost (if any) goes to the strategy.
+
+    ``target``: ``--target``'s six numbers ``X0 Y0 Z0 X1 Y1 Z1`` [m], or None (the
+    camera prior draws one).
+    """
+    box = None
+    if target is not None:
+        if len(target) != 6:
+            raise InvalidInputError(f"--target takes X0 Y0 Z0 X1 Y1 Z1 in [m], got {target!r}")
+        box = (tuple(float(v) for v in target[:3]), tuple(float(v) for v in target[3:]))
     return EpisodeConfig(
         object=obj,
         strategy=strategy,
@@ -176,6 +201,7 @@ def episode_config(
         seed=seed,
         noise=noise,
         friction_cone=friction_cone,
+        target=box,
     )
 
 

@@ -20,12 +20,14 @@ from numpy.typing import NDArray
 
 from explorer.map.voxel_map import VoxelMap
 from explorer.runtime.config import EpisodeConfig
+from explorer.runtime.prior import TargetPrior, camera_prior, explicit_prior
 from explorer.runtime.strategy import DONE, Strategy, StrategyContext, Tick
 from explorer.sweeping.contact_model import FrictionCone, TorqueReading, finger_torque
 from explorer.sweeping.detector import ContactDetector, DetectorOptions
 from explorer.sweeping.sweeper import Sweeper, SweeperOptions
 from robots.kinematics import FingerArmKinematics
 from robots.poses import invert
+from robots.shapes import Box, Cylinder, Sphere
 from sim.noise import NoiseModel, worst_case_link_error
 from sim.observation import Observation
 from sim.world import World, WorldOptions
@@ -54,17 +56,43 @@ def sweeper_margin(noise: NoiseModel, kin: FingerArmKinematics, links: list[str]
     return float(max(bounds.get(n, 0.0) for n in links) + PENETRATION_BOUND)
 
 
-def _target_box(world: World, cfg: EpisodeConfig) -> tuple[NDArray, NDArray]:
-    if cfg.target is not None:
-        lo, hi = (np.asarray(v, dtype=np.float64) for v in cfg.target)
-        return lo, hi
+def object_bounds(world: World) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The true axis-aligned box [m] of the world's object (ground truth: the camera's).
+
+    Exact for the primitives, the vertices' box for a mesh; for a URDF, pybullet's
+    (slightly loose) box of its links.
+    """
+    placed = world.objects[0]
+    shape, T = placed.shape, placed.pose
+    R, t = T[:3, :3], T[:3, 3]
+    if isinstance(shape, Box):
+        h = np.abs(R) @ shape.half_extents
+        return t - h, t + h
+    if isinstance(shape, Sphere):
+        return t - shape.radius, t + shape.radius
+    if isinstance(shape, Cylinder) and abs(R[2, 2]) > 1.0 - 1e-12:
+        h = np.array([shape.radius, shape.radius, 0.5 * shape.height])
+        return t - h, t + h
+    if shape is not None:
+        v = np.asarray(shape.to_trimesh().vertices) @ R.T + t
+        return v.min(axis=0), v.max(axis=0)
     import pybullet as pb
 
-    lo_b, hi_b = pb.getAABB(world.objects[0].body, physicsClientId=world.client)
-    lo = np.asarray(lo_b) - cfg.target_margin
-    hi = np.asarray(hi_b) + cfg.target_margin
-    lo[2] = max(lo[2], 0.0)
-    return lo, hi
+    cid = world.client
+    boxes = [pb.getAABB(placed.body, -1, physicsClientId=cid)]
+    boxes += [pb.getAABB(placed.body, i, physicsClientId=cid)
+              for i in range(pb.getNumJoints(placed.body, physicsClientId=cid))]
+    lo = np.min([b[0] for b in boxes], axis=0)
+    hi = np.max([b[1] for b in boxes], axis=0)
+    return np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+
+
+def target_prior(world: World, cfg: EpisodeConfig) -> TargetPrior:
+    """The episode's target volume: ``cfg.target`` if given, else the camera's draw."""
+    lo, hi = object_bounds(world)
+    if cfg.target is not None:
+        return explicit_prior(cfg.target[0], cfg.target[1], lo, hi)
+    return camera_prior(lo, hi, cfg.seed, cfg.target_prior)
 
 
 class EpisodeRuntime:
@@ -95,7 +123,8 @@ class EpisodeRuntime:
                 if cfg.tip_margin is not None
                 else max(0.0, BLIND_SINKING_BOUND - self.margin - 0.5 * cfg.resolution)
             )
-            self.target_lo, self.target_hi = _target_box(world, cfg)
+            self.prior = target_prior(world, cfg)
+            self.target_lo, self.target_hi = self.prior.lo, self.prior.hi
             threshold = float(np.deg2rad(cfg.contact_threshold_deg))
             self.map = VoxelMap.from_bounds(self.target_lo, self.target_hi, cfg.resolution)
             self.sweeper = Sweeper(

@@ -14,8 +14,8 @@ reward come from the voxel map, and ``sim/`` imports nothing of ``explorer/``.
   rotation vector of up to ``max_rotation`` [rad] — turned into a joint target
   by a damped least-squares step on the Jacobian, clipped to the joint limits,
   and tracked at the episode's speed limit for ``ticks_per_step`` control ticks.
-  ``reset`` first brings the finger, pointing down, 10 mm above the middle of
-  the target volume's top (the budget counts from there).
+  ``reset`` first brings the finger, pointing down, to 8 mm inside the middle
+  of the target volume's top (the budget counts from there).
 - **Reward**: ``localized_weight`` per voxel newly Contact plus
   ``emptied_weight`` per voxel newly Empty, minus ``collision_penalty`` per new
   rigid collision (counted by the simulator's monitor: a catastrophic event,
@@ -148,7 +148,7 @@ class SpaceSweepingEnv(gym.Env):
         return self._rt
 
     def _approach(self) -> None:
-        """Bring the finger, pointing down, above the middle of the target volume.
+        """Bring the finger, pointing down, into the middle of the target volume's top.
 
         The approach is part of ``reset``: the budget counts from its end. If the
         pose is out of reach the episode starts where the arm is.
@@ -158,9 +158,10 @@ class SpaceSweepingEnv(gym.Env):
         goal = np.eye(4)
         goal[:3, :3] = np.diag([1.0, -1.0, -1.0])  # the finger's axis along -z
         half = float(rt.context.finger.distal.local_bounds()[1][2])  # half-length along z
-        # the fingertip 10 mm above the object's top, as the target volume gives it
-        top = hi[2] - self.config.target_margin
-        goal[:3, 3] = [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, top + half + 0.01]
+        # the fingertip 8 mm inside the target volume's top (all the agent knows of the
+        # object: a camera's box is 10-40 mm off it); held straight down, the finger
+        # would not sense a push along its axis, so it goes no deeper blind
+        goal[:3, 3] = [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2] + half - 0.008]
         ik = rt.kinematics.ik(rt.context.finger.DISTAL, goal, self._obs.q_arm)
         if not ik.success:
             return

@@ -1,9 +1,9 @@
-"""Site layouts on the object's box, and the fixed order in which a script probes them.
+"""Site layouts on the target volume, and the fixed order in which a script probes them.
 
-The object is known only through the target volume (its bounding box grown by
-``target_margin``, cut at the table top): :func:`object_box` shrinks it back to
-a box that holds the object. :func:`face_sites` lays **sites** out on that box's
-top and sides, each approached along the face's inward normal;
+The object is known only through the target volume (a box that holds it, as a
+camera gives it: :mod:`explorer.runtime.prior`). :func:`face_sites` lays
+**sites** out on that box's top and sides, each approached along the face's
+inward normal;
 :func:`probe_variants` are the finger poses a site is probed in (straight, rolled
 both ways, shifted both ways: the paper's rolling and side-to-side sweep);
 :func:`face_line` is a **clearing line** beside a side site. :class:`ProbeSequence`
@@ -34,10 +34,9 @@ FACES: dict[str, tuple[int, float]] = {
 
 @dataclass(frozen=True)
 class FaceLayoutOptions(Options):
-    """Where on the object's box the sites go.
+    """Where on the target volume the sites go.
 
     Attributes:
-        target_margin: how much [m] the target volume was grown around the object.
         top_grid: number of top sites along x and y.
         side_columns: number of side sites across each side face.
         side_levels: heights of side sites, as fractions [-] of the box height
@@ -46,49 +45,44 @@ class FaceLayoutOptions(Options):
             ``-y``, ``+y`` (world axes). For a map meant for a parallel-jaw
             grasp, opposite sides first (``("-y", "+y", "top")``).
         face_lines: after a side site's probes (if its first touched), clearing
-            lines with the finger straight down, ``face_gap`` [m] off the face,
-            from above the target volume to ``face_below`` [m] under the site's
-            height (as the table and the rigid bodies allow), at these offsets
-            [m] along the face: they sweep the wedge between the face and the
-            tilted finger's leading face, where a side contact's far candidates
-            lie. Outside the object's box, so safe by construction. ``()``
-            disables them.
+            lines with the finger straight down, ``face_gap`` [m] outside the
+            contact the site's probes met, from above the target volume to
+            ``face_below`` [m] under the site's height (as the table and the
+            rigid bodies allow), at these offsets [m] along the face: they sweep
+            the wedge between the surface and the tilted finger's leading face,
+            where a side contact's far candidates lie. Guarded like every
+            approach. ``()`` disables them.
         face_gap, face_below: see ``face_lines`` [m].
+        deepen: how many times a site's first probe is run again, deeper, when it
+            touched nothing and was cut short (see :class:`ProbeSequence`).
     """
 
-    target_margin: float = 0.04
-    top_grid: tuple[int, int] = (3, 2)
+    top_grid: tuple[int, int] = (3, 3)
     side_columns: int = 3
     side_levels: tuple[float, ...] = (0.25, 0.6)
     faces: tuple[str, ...] = ("top", "-x", "+y", "+x", "-y")
     face_lines: tuple[float, ...] = (-0.005, 0.005)
     face_gap: float = 0.001
     face_below: float = 0.02
+    deepen: int = 3
 
     def validate(self) -> None:  # noqa: D102
         unknown = sorted(set(self.faces) - set(FACES))
         if unknown or not self.faces or len(set(self.faces)) != len(self.faces):
             raise self._fail("faces", f"distinct names among {', '.join(FACES)}")
-        self.require_at_least(0.0, "target_margin", "face_gap", "face_below")
+        self.require_at_least(0.0, "face_gap", "face_below")
         self.require_at_least(1, "top_grid", "side_columns")
+        self.require_at_least(0, "deepen")
         self.require_finite("side_levels", "face_lines")
 
 
-def object_box(ctx: StrategyContext, target_margin: float
-               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The box [m] (lo, hi) that holds the object: the target volume shrunk by its margin."""
-    lo = np.asarray(ctx.target_lo, dtype=np.float64) + target_margin
-    hi = np.asarray(ctx.target_hi, dtype=np.float64) - target_margin
-    lo[2] = max(float(ctx.target_lo[2]), ctx.table_z)
-    return lo, hi
-
-
-def start_probes(ctx: StrategyContext, obs: Observation, options: ProbeOptions,
-                 target_margin: float) -> ProbeExecutor:
-    """A probe executor started for an episode, on the box :func:`object_box` gives."""
-    lo, hi = object_box(ctx, target_margin)
+def start_probes(ctx: StrategyContext, obs: Observation, options: ProbeOptions
+                 ) -> ProbeExecutor:
+    """A probe executor started for an episode, on the target volume."""
     probes = ProbeExecutor(options)
-    probes.reset(ctx, obs, lo, hi)
+    lo = np.asarray(ctx.target_lo, dtype=np.float64).copy()
+    lo[2] = max(float(lo[2]), ctx.table_z)
+    probes.reset(ctx, obs, lo, np.asarray(ctx.target_hi, dtype=np.float64).copy())
     return probes
 
 
@@ -142,12 +136,18 @@ def finger_section(spec: FingerSpec) -> float:
 
 
 def face_line(site: Site, offset: float, ctx: StrategyContext,
-              options: FaceLayoutOptions) -> Site:
-    """The clearing line ``offset`` [m] along a side site's face, just off the face."""
+              options: FaceLayoutOptions, surface: float) -> Site:
+    """The clearing line ``offset`` [m] along a side site's face, just off the surface met.
+
+    ``surface`` [m]: how far along the site's direction ``d`` the finger's leading
+    face reached at the site's contacts (:attr:`ProbeExecutor.touch_depth`); the line
+    runs ``face_gap`` short of it.
+    """
     half = 0.5 * finger_section(ctx.finger)
     e = np.cross(site.d, Z_AXIS)
     e /= np.linalg.norm(e)
-    base = site.p - (options.face_gap + half) * site.d + offset * e
+    p = site.p + (surface - float(site.p @ site.d)) * site.d
+    base = p - (options.face_gap + half) * site.d + offset * e
     p0, p1 = base.copy(), base.copy()
     p0[2] = float(ctx.target_hi[2]) + 0.005
     # down past the site: a tilted tip face reaches ~15 mm below its leading edge
@@ -159,27 +159,46 @@ class ProbeSequence:
     """(site, variant) pairs run in a fixed order, skipping a site that touched nothing.
 
     A site whose first probe touched nothing is left at once (there is nothing to
-    roll on).
+    roll on). A side site's clearing lines are laid out when its probes are done,
+    beside the surface they met (``lines(site, surface)``, ``surface`` the
+    executor's :attr:`~ProbeExecutor.touch_depth`), and only if they met one.
 
     Args:
         sites: the sites, in order.
         variants: the finger poses every site (not a clearing line) is probed in.
         lines: clearing lines run after a side site's variants (default: none).
+        deepen: how many times a site's first probe is run again when it touched
+            nothing and was cut short where the rigid bodies would have left the
+            space they may use: the voxels it emptied may let the next one reach
+            farther. A rerun that would not reach ``deepen_step`` [m] farther is
+            not run.
     """
 
     def __init__(self, sites: Sequence[Site], variants: Sequence[Variant],
-                 lines: Callable[[Site], list[Site]] | None = None) -> None:
-        self.entries: list[tuple[int, Site, Variant]] = []
+                 lines: Callable[[Site, float], list[Site]] | None = None,
+                 deepen: int = 0, deepen_step: float = 0.002) -> None:
+        # a None variant stands for the site's clearing lines, laid out when reached
+        self.entries: list[tuple[int, Site, Variant | None]] = []
+        self._lines = lines
         for i, site in enumerate(sites):
             if site.end is not None:
                 self.entries.append((i, site, Variant(0.0, 0.0)))
                 continue
             self.entries += [(i, site, v) for v in variants]
             if not site.top and lines is not None:
-                self.entries += [(i, line, Variant(0.0, 0.0)) for line in lines(site)]
+                self.entries.append((i, site, None))
         self.started = 0
         self._site_now = -1
         self._site_ran = False
+        self.deepen, self.deepen_step = int(deepen), float(deepen_step)
+        self._first = self._deepened = 0
+        self._reach = -np.inf
+        self.reruns = 0
+
+    @property
+    def site_now(self) -> int:
+        """Index (in ``sites``) of the site whose probe was planned last (-1: none yet)."""
+        return self._site_now
 
     @property
     def exhausted(self) -> bool:
@@ -188,16 +207,38 @@ class ProbeSequence:
 
     def next_probe(self, probes: ProbeExecutor) -> list[Segment] | None:
         """The next pair's probe planned by ``probes``, or None when none is left."""
-        while self.started < len(self.entries):
+        while True:
+            if (self._site_ran and not probes.touched and probes.last_truncated
+                    and self._deepened < self.deepen):
+                # the site's first probe touched nothing and was cut short: deeper?
+                self._deepened += 1
+                _, first, v0 = self.entries[self._first]
+                plan = probes.plan_probe(first, v0 if v0 is not None else Variant(0.0, 0.0))
+                if plan is not None and probes.last_reach >= self._reach + self.deepen_step:
+                    self._reach = probes.last_reach
+                    self.reruns += 1
+                    return plan
+                probes.last_truncated = False
+            if self.started >= len(self.entries):
+                return None
             i, site, var = self.entries[self.started]
             self.started += 1
             if i != self._site_now:
                 self._site_now, self._site_ran = i, False
+                self._first, self._deepened, self._reach = self.started - 1, 0, -np.inf
                 probes.touched = False
+                probes.last_truncated = False
             elif self._site_ran and not probes.touched:
                 continue  # the site's first probe touched nothing: nothing to roll on
+            if var is None:
+                depth = probes.touch_depth
+                if probes.touched and depth is not None and self._lines is not None:
+                    new = [(i, line, Variant(0.0, 0.0)) for line in self._lines(site, depth)]
+                    self.entries[self.started:self.started] = new
+                continue
             plan = probes.plan_probe(site, var)
             if plan is not None:
+                if not self._site_ran:
+                    self._reach = probes.last_reach
                 self._site_ran = True
                 return plan
-        return None

@@ -4,9 +4,9 @@ A line between two poses of the distal link is cut into closely spaced
 waypoints, each solved by IK seeded with the one before, so the arm follows
 the line closely (joint interpolation between far-apart configurations could
 swing the arm through the object). :class:`Clearance` checks that the rigid
-parts (arm and proximal link) stay outside a box around the object and above
-the table, with the arm model the planners use, which is what keeps every
-contact on the compliant distal link.
+parts (arm and proximal link) stay outside the target volume, or inside it only
+in voxels the map has emptied, and above the table, with the arm model the
+planners use, which is what keeps every contact on the compliant distal link.
 """
 
 from __future__ import annotations
@@ -15,8 +15,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from planners.clearance import BoxClearance
+from planners.clearance import BoxClearance, EmptyClearance
 from planners.geometry import ArmGeometry
+from planners.map_view import MapSnapshot
 from robots.finger import FingerSpec
 from robots.kinematics import FingerArmKinematics
 
@@ -32,42 +33,63 @@ def _corners(lo: NDArray[np.float64], hi: NDArray[np.float64]) -> NDArray[np.flo
 
 
 class Clearance:
-    """Keeps rigid bodies ``clearance`` [m] out of the box ``lo``..``hi`` and above the table.
+    """Keeps rigid bodies out of the target volume but for its Empty voxels, and off the table.
 
-    The rigid bodies (arm primitives and the proximal link) are the arm model every
-    clearance test shares, the planners' sphere covers
-    (:class:`planners.clearance.BoxClearance`); the compliant distal link is tested
-    by its exact box corners.
+    A configuration is clear when every rigid body (the arm primitives and the
+    proximal link) keeps ``clearance`` [m] out of the box ``lo``..``hi`` (the
+    target volume: the object is somewhere inside) and above the table, tested
+    exactly by the bodies' boxes (:class:`planners.clearance.BoxClearance`); or,
+    once :meth:`update_map` has given it the map, when every rigid body lies in
+    Empty voxels, ``empty_clearance`` [m] clear of every other voxel, and above the
+    table (:class:`planners.clearance.EmptyClearance`, the sphere covers the
+    planners use). Nothing of the object is known but what the map says. The
+    compliant distal link is tested by its exact box corners.
 
     Args:
         kin: kinematics of arm and finger.
-        lo, hi: corners [m] of the box that holds the object (world).
+        lo, hi: corners [m] of the target volume (world).
         clearance: distance [m] the rigid bodies keep from that box and from the table.
         table_z: height [m] of the table top.
+        empty_clearance: distance [m] the rigid bodies keep from non-Empty voxels.
     """
 
     def __init__(self, kin: FingerArmKinematics, lo: NDArray[np.float64],
-                 hi: NDArray[np.float64], clearance: float, table_z: float = 0.0) -> None:
+                 hi: NDArray[np.float64], clearance: float, table_z: float = 0.0,
+                 empty_clearance: float = 0.004) -> None:
         self.kin = kin
         self.lo, self.hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
         self.table_z = float(table_z)
-        self.arm = BoxClearance(ArmGeometry(kin), self.lo, self.hi, clearance, table_z)
+        self.geometry = ArmGeometry(kin)
+        self.arm = BoxClearance(self.geometry, self.lo, self.hi, clearance, table_z)
+        self.empty_clearance = float(empty_clearance)
+        self.empty: EmptyClearance | None = None
         d_lo, d_hi = kin.spec.distal.local_bounds()
         self._distal = _corners(d_lo, d_hi)
 
+    def update_map(self, snapshot: MapSnapshot) -> None:
+        """Let the rigid bodies into the Empty voxels of ``snapshot`` from now on."""
+        self.empty = EmptyClearance(self.geometry, snapshot, self.empty_clearance,
+                                    self.table_z)
+
     def rigid_ok(self, q: NDArray[np.float64]) -> bool:
         """Whether every rigid body keeps the clearance at ``q`` [rad]."""
-        return self.arm.rigid_ok(q)
+        return self.arm.rigid_ok(q) or (self.empty is not None and self.empty.rigid_ok(q))
 
     def distal_corners(self, T: NDArray[np.float64]) -> NDArray[np.float64]:
         """World corners (8, 3) [m] of the distal link at shape pose ``T``."""
         return self._distal @ T[:3, :3].T + T[:3, 3]
 
-    def distal_clear(self, T: NDArray[np.float64], margin: float) -> bool:
-        """Whether the distal link at ``T`` is outside the object box grown by ``margin`` [m]."""
+    def distal_clear(self, T: NDArray[np.float64], margin: float,
+                     q: NDArray[np.float64] | None = None) -> bool:
+        """Whether the distal link at ``T`` is outside the target grown by ``margin`` [m].
+
+        With ``q`` (the arm angles of ``T``) and a map, lying in Empty voxels counts too.
+        """
         w = self.distal_corners(T)
         wlo, whi = w.min(axis=0), w.max(axis=0)
-        return not (np.all(wlo < self.hi + margin) and np.all(self.lo - margin < whi))
+        if not (np.all(wlo < self.hi + margin) and np.all(self.lo - margin < whi)):
+            return True
+        return q is not None and self.empty is not None and self.empty.distal_ok(q)
 
     def distal_above_table(self, T: NDArray[np.float64], height: float) -> bool:
         """Whether every corner of the distal link at ``T`` is ``height`` [m] above the table."""

@@ -5,15 +5,16 @@ global goal, choose motions that create and narrow contact sets, never risk a
 catastrophic collision. This strategy runs the guarded probes of
 :mod:`explorer.strategies.probes`, as ``scripted`` does (a probe is a straight
 approach of the tilted fingertip that stops on contact, backs off and sweeps
-the faces that met the surface, with the rigid bodies kept clear of the
-object's box), and **plans which probe comes next and how the arm gets there**:
+the faces that met the surface, with the rigid bodies kept outside the target
+volume or in the voxels the map has emptied), and **plans which probe comes
+next and how the arm gets there**:
 
 - **Candidates** at each decision: the probes that roll and shift the finger
   at a site whose first probe touched (narrowing that contact); **follow-up**
   sites next to every newly localized contact, along the surface's tangent
   plane estimated from the set's normal, approached against that normal (where
   the surface goes on, a probe there touches); and the next untried sites on the
-  faces of the object's box (the prior, as in ``scripted``).
+  faces of the target volume (the prior, as in ``scripted``).
 - **Choice**: up to 40 candidates are screened by the cost plug-in's density
   (``--cost``) at their start pose (one IK each), and those at or above
   ``forbidden`` (100) go last; the first few have their whole motion (transfer
@@ -21,12 +22,11 @@ object's box), and **plans which probe comes next and how the arm gets there**:
   current map; the cheapest runs. A cost that forbids a region with a density
   of 100 or more there keeps the finger out of it while another probe remains.
 - **Transfer**: OMPL (:class:`planners.JointSpacePlanner`, under the map's
-  validity: rigid links only in Empty voxels or outside the object's box — the
-  box the target volume was grown from, the vision system's bound — the distal
-  link never in a Contact voxel) plans the arm to the probe's
-  start with the same cost; its path is taken when it also keeps the whole
-  finger clear of the object's box at every step (a transfer moves fast, so the
-  distal link does not sense its way there). Otherwise the straight Cartesian
+  validity: rigid links only in Empty voxels or outside the target volume, the
+  distal link never in a Contact voxel) plans the arm to the probe's start with
+  the same cost; its path is taken when it also keeps the whole finger outside
+  the target volume or in Empty voxels at every step (a transfer moves fast, so
+  the distal link does not sense its way there). Otherwise the straight Cartesian
   transfer of ``scripted`` is used.
 - **Bounding surfaces**: a set still open after ``max_attempts`` probes at its
   site (every variant run, none narrowing it) is closed as a bounding surface
@@ -145,19 +145,15 @@ class PlannedStrategy(Strategy[PlannedOptions]):
     def reset(self, ctx: StrategyContext, obs: Observation) -> None:  # noqa: D102
         o = self.options
         self._ctx = ctx
-        self.probes = start_probes(ctx, obs, o, o.target_margin)
+        self.probes = start_probes(ctx, obs, o)
         self._lo, self._hi = self.probes.lo, self.probes.hi
         self._sites_list = face_sites(self._lo, self._hi, o)
         if self._planner is None or self._planner.kinematics is not ctx.kinematics:
             self._planner = JointSpacePlanner(ctx.kinematics)
         self._seed = int(ctx.rng.integers(1, 2**31 - 1))
-        # the rigid links may use the unexplored margin of the target volume outside
-        # the object's box (the vision bound the target volume was grown from); the
-        # checker's own margins (covers, motion resolution, cells) keep them off it
-        self.validity = ValidityOptions(
-            rigid_cell=0.002,
-            object_box=(tuple(self._lo.tolist()), tuple(self._hi.tolist())),
-        )
+        # the rigid links may use the target volume's Empty voxels and nothing else
+        # of it (the checker's own margins: covers, motion resolution, cells)
+        self.validity = ValidityOptions(rigid_cell=0.002)
         self._sweeper: Sweeper | None = None
         self._view: SweeperMapView | None = None
         self._prior = [i for i in range(len(self._sites_list))]
@@ -181,7 +177,7 @@ class PlannedStrategy(Strategy[PlannedOptions]):
             self._view = SweeperMapView(sweeper)
         self._t_now = float(tick.obs.t)
         self._collect_followups(sweeper)
-        return self.probes.next_command(tick, self._next_probe)
+        return self.probes.next_command(tick, self._next_probe, sweeper)
 
     def _collect_followups(self, sweeper: Sweeper) -> None:
         """Follow-up sites around every contact set localized since the last call."""
@@ -223,7 +219,7 @@ class PlannedStrategy(Strategy[PlannedOptions]):
             p = c + step * t
             along = [a for a in range(3) if a != face_axis]
             if any(p[a] < self._lo[a] + inset or p[a] > self._hi[a] - inset for a in along):
-                continue  # off the face of the object's box: an edge would meet the tip
+                continue  # off the target volume's face
             if not top and p[2] < self._lo[2] + 0.5 * step:
                 continue  # too near the table for the tilted tip
             if any(np.linalg.norm(p - v) < 0.6 * step for v in self._visited):

@@ -1,8 +1,8 @@
 """Guarded probes of the fingertip: the motion executor that strategies compose.
 
-A **probe** at a :class:`Site` (a point on the object's box and the direction to
-approach it) runs, in one finger pose (:class:`Variant`), as a list of
-:class:`Segment`: a transfer to a start ``standoff`` outside the box, then a
+A **probe** at a :class:`Site` (a point on the target volume's boundary and the
+direction to approach it) runs, in one finger pose (:class:`Variant`), as a list of
+:class:`Segment`: a transfer to a start ``standoff`` outside the target volume, then a
 guarded straight-line approach of the tilted fingertip that stops on the
 detector's contact flag. On contact the finger backs off to just short of the
 contact and sweeps each face of the distal link that led into it (short guarded
@@ -12,9 +12,12 @@ nothing goes back the way it came. A **clearing line** (a site with ``end``)
 runs the finger held straight down from ``p`` to ``end``, guarded the same way.
 
 Safety by construction: every commanded configuration keeps the rigid bodies
-(arm and proximal link) ``clearance`` outside the object's box and above the
-table; only the compliant distal link ever enters the box, tilted so that its
-far part touches first, with a long lever for the deflection.
+(arm and proximal link) ``clearance`` outside the target volume, or inside it
+only in voxels the map has emptied, and above the table
+(:class:`~explorer.strategies.motions.Clearance`); only the compliant distal
+link ever enters unexplored space, tilted so that its far part touches first,
+with a long lever for the deflection. Nothing of the object is known but the
+target volume and the map.
 
 :class:`ProbeExecutor` plans probes (:meth:`~ProbeExecutor.plan_probe`) and runs
 them tick by tick (:meth:`~ProbeExecutor.next_command`); which probe comes next
@@ -30,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from explorer.runtime.options import Options
+from explorer.runtime.planning_view import SweeperMapView
 from explorer.runtime.strategy import StrategyContext, Tick
 from explorer.strategies.motions import Clearance, distal_pose, line_waypoints
 from explorer.strategies.sites import (
@@ -41,6 +45,8 @@ from explorer.strategies.sites import (
     roll_axis,
     shifted,
 )
+from explorer.sweeping.sweeper import Sweeper
+from planners.map_view import MapSnapshot
 from robots.finger import FingerSpec, deflection_angle
 from sim.control import JointPath
 from sim.observation import Observation
@@ -60,11 +66,13 @@ class ProbeOptions(Options):
         roll: extra tilt [rad] of the rolled probes, both ways.
         side: offset [m] of the side-sweep probes along the roll axis, both ways.
         psi: turn [rad] of the distal link about its own axis.
-        standoff: distance [m] outside the object's box where approaches start.
-        depth: how far [m] into the box an approach may run (less where the
-            rigid bodies would come within ``clearance``).
+        standoff: distance [m] outside the target volume where approaches start.
+        depth: how far [m] into the target volume an approach may run (less where
+            the rigid bodies would leave the space they may use).
         clearance: distance [m] the arm and proximal link keep from the
-            object's box and from the table.
+            target volume and from the table.
+        empty_clearance: distance [m] the arm and proximal link keep from the
+            voxels of the target volume that are not Empty, where they enter it.
         tip_height: lowest height [m] of the distal link's corners above the table.
         approach_step: waypoint spacing [m] of guarded approaches.
         transfer_step: waypoint spacing [m] of transfers.
@@ -91,8 +99,9 @@ class ProbeOptions(Options):
     side: float = 0.004
     psi: float = 0.0
     standoff: float = 0.012
-    depth: float = 0.03
+    depth: float = 0.08
     clearance: float = 0.01
+    empty_clearance: float = 0.004
     tip_height: float = 0.004
     approach_step: float = 0.004
     transfer_step: float = 0.03
@@ -108,7 +117,7 @@ class ProbeOptions(Options):
     def validate(self) -> None:  # noqa: D102
         self.require_finite("tilt", "top_tilt", "roll", "psi")
         self.require_at_least(0.0, "side", "standoff", "depth", "clearance", "tip_height",
-                              "sweep", "backoff", "touch")
+                              "sweep", "backoff", "touch", "empty_clearance")
         self.require_positive("approach_step", "transfer_step", "clear_step", "max_acceleration")
         self.require_positive("approach_velocity", "max_velocity", optional=True)
 
@@ -125,6 +134,12 @@ class ProbeExecutor:
 
     Attributes:
         touched: the probe running now has met something (the strategy may clear it).
+        last_truncated, last_reach: whether the last probe planned was cut short
+            (its rigid bodies would have left the space they may use), and how far
+            [m] along its direction its distal link reaches at the end.
+        touch_depth: since ``touched`` was last cleared, the farthest [m] along the
+            approach direction the deflected distal link reached at a contact (the
+            surface met, as the sensors and kinematics place it), or None.
         approach_contacts: contacts detected on approaches since :meth:`reset`.
         probe_frame: ``(start pose, approach direction, roll axis)`` of the last
             probe planned; the back-off and the sweeps after a contact use it.
@@ -133,18 +148,22 @@ class ProbeExecutor:
 
     def __init__(self, options: ProbeOptions) -> None:
         self.options = options
-        self.touched = False
+        self._touched = False
+        self.touch_depth: float | None = None
+        self.last_truncated = False
+        self.last_reach = -np.inf
         self.approach_contacts = 0
         self.probe_frame: tuple[NDArray, NDArray, NDArray] | None = None
 
     # ------------------------------------------------------------------ set-up
     def reset(self, ctx: StrategyContext, obs: Observation, lo: NDArray[np.float64],
               hi: NDArray[np.float64]) -> None:
-        """Start an episode; ``lo``, ``hi`` [m]: corners of the box that holds the object."""
+        """Start an episode; ``lo``, ``hi`` [m]: corners of the target volume."""
         o = self.options
         self.ctx = ctx
         self.lo, self.hi = lo, hi
-        self.clear = Clearance(ctx.kinematics, lo, hi, o.clearance, ctx.table_z)
+        self.clear = Clearance(ctx.kinematics, lo, hi, o.clearance, ctx.table_z,
+                               o.empty_clearance)
         spec = ctx.finger
         self._tip_offset = spec.tip_distance - float(spec.distal_pose[2, 3])
         self.v_fast = o.max_velocity or ctx.max_joint_velocity
@@ -156,6 +175,17 @@ class ProbeExecutor:
         self.touched = False
         self.approach_contacts = 0
         self.probe_frame = None
+
+    @property
+    def touched(self) -> bool:
+        """See the class doc; clearing it forgets :attr:`touch_depth` too."""
+        return self._touched
+
+    @touched.setter
+    def touched(self, value: bool) -> None:
+        self._touched = bool(value)
+        if not value:
+            self.touch_depth = None
 
     @property
     def idle(self) -> bool:
@@ -197,7 +227,7 @@ class ProbeExecutor:
         return T0, T1
 
     def safe_height(self) -> float:
-        """Height [m] of the distal frame above which it clears the box in any orientation."""
+        """Height [m] of the distal frame above which it clears the target in any orientation."""
         lo, hi = self.ctx.finger.distal.local_bounds()
         return float(self.hi[2] + 0.01 + np.linalg.norm(hi - lo) / 2)
 
@@ -223,7 +253,9 @@ class ProbeExecutor:
             if not (self.clear.rigid_ok(q) and self.clear.distal_above_table(T, o.tip_height)):
                 break
             n_ok += 1
-        approach = approach[:n_ok]
+        self.last_truncated, approach = n_ok < len(approach), approach[:n_ok]
+        T_end = distal_pose(kin, approach[-1])
+        self.last_reach = float(np.max(self.clear.distal_corners(T_end) @ site.d))
         if n_ok < 3:
             return None
         transfer = self._plan_transfer(distal_pose(kin, self.q_ref), T0, approach[0])
@@ -284,7 +316,7 @@ class ProbeExecutor:
         kin = self.ctx.kinematics
         for q in w:
             T = distal_pose(kin, q)
-            if not (self.clear.rigid_ok(q) and self.clear.distal_clear(T, 0.002)
+            if not (self.clear.rigid_ok(q) and self.clear.distal_clear(T, 0.002, q)
                     and self.clear.distal_above_table(T, self.options.tip_height)):
                 return False
         return True
@@ -310,10 +342,12 @@ class ProbeExecutor:
         assert self.probe_frame is not None
         T0, d, _ = self.probe_frame
         kin = self.ctx.kinematics
+        T_def = kin.link_poses(q, obs.finger_angles)[FingerSpec.DISTAL]
+        reach = float(np.max(self.clear.distal_corners(T_def) @ d))
+        self.touch_depth = reach if self.touch_depth is None else max(self.touch_depth, reach)
         if seg.kind == "approach" and o.sweep > 0:
             # the deflected link as it touches, backed off along d: its shells hold the set
             T_now = distal_pose(kin, q)
-            T_def = kin.link_poses(q, obs.finger_angles)[FingerSpec.DISTAL]
             over = float(np.max(self.clear.distal_corners(T_now) @ d)
                          - np.max(self.clear.distal_corners(T_def) @ d))
             # first straight back along d (the finger relaxes in free space), then turn
@@ -377,10 +411,12 @@ class ProbeExecutor:
         return JointPath(seg.waypoints, max_velocity=seg.velocity,
                          max_acceleration=self.options.max_acceleration)
 
-    def next_command(self, tick: Tick, next_probe: NextProbe) -> JointPath | None:
+    def next_command(self, tick: Tick, next_probe: NextProbe,
+                     sweeper: Sweeper | None = None) -> JointPath | None:
         """The command for this tick; once the running probe ends, ``next_probe()`` plans one.
 
-        Returns a new path, or None (carry on; also when nothing is left to run).
+        With ``sweeper``, its map is read before each probe is planned. Returns a
+        new path, or None (carry on; also when nothing is left to run).
         """
         self._defl_now = defl = deflection_angle(tick.obs.finger_angles)
         seg = self._current
@@ -404,6 +440,8 @@ class ProbeExecutor:
             # no contact on the whole approach: go back the way it came (a clearing
             # line too, where it ends too close beside the box for a transfer)
             return self._send(Segment(seg.waypoints[::-1], self.v_fast, False))
+        if sweeper is not None:  # the rigid bodies may use what was emptied so far
+            self.clear.update_map(MapSnapshot.of(SweeperMapView(sweeper)))
         plan = next_probe()
         if plan is None:
             self._current = None

@@ -23,6 +23,7 @@ STRATEGIES: Registry[type[Strategy]] = Registry(
         "grasp": "explorer.strategies.grasp_prep:GraspPrepStrategy",
         "planned": "explorer.strategies.planned:PlannedStrategy",
         "random": "explorer.strategies.random_walk:RandomStrategy",
+        "random_probes": "explorer.strategies.random_probes:RandomProbesStrategy",
         "scripted": "explorer.strategies.scripted:ScriptedStrategy",
     })
 

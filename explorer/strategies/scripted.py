@@ -1,10 +1,9 @@
 """``scripted``: the paper's hand-driven protocol (section IV) as a fixed script, in 3D.
 
-The object is known only through the target volume (its bounding box grown by
-``target_margin``, cut at the table top): the strategy shrinks it back to a box
-that holds the object and lays out **sites** on that box, points on its top face
-and on its four sides, each with an approach direction along the face's inward
-normal (:mod:`explorer.strategies.layouts`). At each site it runs a few
+The object is known only through the target volume (a box that holds it, as a
+camera gives it): the strategy lays out **sites** on that box, points on its top
+face and on its four sides, each with an approach direction along the face's
+inward normal (:mod:`explorer.strategies.layouts`). At each site it runs a few
 **probes** (:mod:`explorer.strategies.probes`), guarded straight-line approaches
 of the fingertip, each in a slightly different finger pose:
 
@@ -14,15 +13,15 @@ of the fingertip, each in a slightly different finger pose:
   face normal (the paper's rolling), and shifted by ``+-side`` [m] along that
   axis (the paper's side-to-side sweep, which empties the voxels beside the
   finger's side faces);
-- after a side site's probes, clearing lines down the face beside it.
+- after a side site's probes, clearing lines down beside the surface they met.
 
 A probe stops on the detector's contact flag, backs off, sweeps the faces that
-met the surface and returns to its start outside the object's box. A site where
-the first probe touches nothing is left at once. Between sites the finger is
-lifted above the box, carried across and lowered, all on straight Cartesian
-lines solved by IK on closely spaced waypoints; the rigid bodies keep
-``clearance`` outside the object's box, so only the compliant distal link ever
-enters it.
+met the surface and returns to its start outside the target volume. A site
+where the first probe touches nothing is left at once. Between sites the finger
+is lifted above the target volume, carried across and lowered, all on straight
+Cartesian lines solved by IK on closely spaced waypoints; the rigid bodies keep
+``clearance`` outside the target volume or stay in voxels the map has emptied,
+so only the compliant distal link ever enters unexplored space.
 """
 
 from __future__ import annotations
@@ -59,7 +58,7 @@ class ScriptedOptions(ProbeOptions, FaceLayoutOptions):
 
 
 class ScriptedStrategy(Strategy[ScriptedOptions]):
-    """Approach, roll and sweep at sites laid out on the object's box (paper section IV).
+    """Approach, roll and sweep at sites laid out on the target volume (paper section IV).
 
     Options: :class:`ScriptedOptions` (keywords or an instance).
     """
@@ -69,11 +68,14 @@ class ScriptedStrategy(Strategy[ScriptedOptions]):
 
     def reset(self, ctx: StrategyContext, obs: Observation) -> None:  # noqa: D102
         o = self.options
-        self.probes = start_probes(ctx, obs, o, o.target_margin)
+        self.probes = start_probes(ctx, obs, o)
         self.sequence = ProbeSequence(
             face_sites(self.probes.lo, self.probes.hi, o), probe_variants(o.roll, o.side),
-            lambda site: [face_line(site, offset, ctx, o) for offset in o.face_lines],
+            lambda site, surface: [face_line(site, offset, ctx, o, surface)
+                                   for offset in o.face_lines],
+            deepen=o.deepen,
         )
 
     def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | None:  # noqa: D102
-        return self.probes.next_command(tick, lambda: self.sequence.next_probe(self.probes))
+        return self.probes.next_command(tick, lambda: self.sequence.next_probe(self.probes),
+                                        sweeper)

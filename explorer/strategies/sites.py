@@ -16,7 +16,7 @@ Z_AXIS = np.array([0.0, 0.0, 1.0])
 
 @dataclass(frozen=True)
 class Site:
-    """A point ``p`` [m] on the object's box and the unit approach direction ``d``.
+    """A point ``p`` [m] on the target volume (or a surface met) and the approach direction ``d``.
 
     With ``end`` set, the site is a **clearing line** instead: the finger held
     straight down, its tip run (guarded) from ``p`` to ``end`` [m] to sweep free

@@ -27,7 +27,8 @@ def _row(obj: str, label: str, seed: int, cov: float, **kw: object) -> dict[str,
 
 
 def test_summary_medians_and_ratios() -> None:
-    rows = [_row("box", "random", s, c) for s, c in enumerate([0.01, 0.02, 0.03])]
+    rows = [_row("box", "random_probes", s, c) for s, c in enumerate([0.01, 0.02, 0.03])]
+    rows += [_row("box", "random", s, c) for s, c in enumerate([0.5, 0.5, 0.5])]
     rows += [_row("box", "scripted", s, c) for s, c in enumerate([0.04, 0.04, 0.05])]
     rows += [_row("box", "planned", s, c, planning_time_p50_s=0.2 + s, rigid_collisions=s)
              for s, c in enumerate([0.08, 0.06, 0.1])]
@@ -35,7 +36,8 @@ def test_summary_medians_and_ratios() -> None:
     p = by["planned"]
     assert p["coverage_median"] == pytest.approx(0.08)
     assert p["coverage_min"] == pytest.approx(0.06)
-    assert p["vs_random"] == pytest.approx(4.0)
+    assert p["vs_random_probes"] == pytest.approx(4.0)
+    assert "vs_random" not in p  # the unguarded crash reference is never a denominator
     assert p["vs_scripted"] == pytest.approx(2.0)
     assert p["rigid_collisions_max"] == 2
     assert p["planning_time_p50_s_max"] == pytest.approx(2.2)

@@ -12,7 +12,9 @@ from explorer.runtime.gym_env import OBS_SIZE, SpaceSweepingEnv, register  # noq
 
 
 def _env():
-    return SpaceSweepingEnv(EpisodeConfig(budget=1.0, strategy="random"), ticks_per_step=12)
+    # 24 ticks a step: the arm moves far enough in a step to sweep new voxels at the
+    # start, 8 mm inside the target volume's top
+    return SpaceSweepingEnv(EpisodeConfig(budget=1.0, strategy="random"), ticks_per_step=24)
 
 
 def test_passes_the_gymnasium_checker():

@@ -118,7 +118,9 @@ def test_a_budget_too_short_is_said_plainly() -> None:
 
     result = run_episode(EpisodeConfig(object=OBJECTS["box"], strategy="grasp", budget=5.0))
     assert result.strategy["complete"] is False
-    assert 0 < result.strategy["probes_started"] < result.strategy["probes_planned"]
+    # the stages are laid out as the probes measure the object: the last is not reached
+    assert result.strategy["stage"] < 2
+    assert 0 < result.strategy["probes_started"] <= result.strategy["probes_planned"]
     note = [x for x in summary(result, {}).splitlines() if x.startswith("note:")]
     assert len(note) == 1 and "--budget" in note[0]
 

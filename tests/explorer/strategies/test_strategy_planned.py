@@ -108,7 +108,11 @@ def test_the_cost_plug_in_ranks_the_probes() -> None:
                  for t in np.linspace(0.0, 1.0, 1 + int(np.ceil(np.abs(b - a).max() / 0.01)))]
         return float(StateBatch(np.asarray(dense), ctx).distal_points[..., 2].min())
 
-    z_thr = float(np.median([lowest(p) for p in plans]))
+    # the threshold in the widest gap between the probes' lowest points: some dip well
+    # below it, the others stay well above
+    z = np.sort([lowest(p) for p in plans])
+    k = int(np.argmax(np.diff(z)))
+    z_thr = float(0.5 * (z[k] + z[k + 1]))
 
     class Low(costs_mod.CostFunction):
         name = "low"
@@ -231,18 +235,17 @@ def test_the_default_run_repeats_byte_for_byte_from_its_seed(tmp_path: Path) -> 
 
 
 @pytest.mark.slow
-def test_unsensed_sinking_into_a_small_sphere_leaves_the_map_sound() -> None:
-    """The sweeper's tip margin keeps the map sound where the tip sinks in unsensed.
+def test_a_small_sphere_gives_a_sound_map() -> None:
+    """A 25 mm sphere (not one of the shipped shapes): the map stays sound.
 
-    A side probe on a 25 mm sphere (not one of the shipped shapes) meets its upper flank
-    with the tip edge: the force passes near the compliant joint, which bends about 1 deg
-    while the tip sinks 1.1 mm in. Without the sweeper's tip margin this left 4 Empty
-    voxels inside the sphere (measured); with it, none.
+    With the object's exact box known, a side probe here met the sphere's upper flank
+    with the tip edge and sank 1.1 mm in unsensed (4 unsound voxels without the tip
+    margin). The probes now start from the target volume and that motion no longer
+    happens; how far a link sinks is measured by ``explorer bench sinking``.
     """
     sphere = {"kind": "sphere", "radius": 0.025}
     result = run_episode(EpisodeConfig(object=sphere, strategy="planned", budget=40.0))
     m = result.metrics
-    assert m["finger_penetration_max_mm"] > 1.0, "the episode no longer sinks the tip in"
     assert result.tip_margin == pytest.approx(0.0012)
     assert m["soundness_violations"] == 0
     assert m["rigid_collisions"] == 0

@@ -49,15 +49,14 @@ def test_safe_sound_and_localizes(name: str) -> None:
 
 
 #: Measured at budget 60 s, seed 0, noise none (contact_error_max_mm), with the
-#: single-contact tests on (``EpisodeConfig.friction_cone`` = 1.0):
-#: - sphere: front-face voxels up to 14 mm from a tip-corner contact, where the
-#:   sphere has curved 3.7 mm away from the flat face; the strategy's post-contact
-#:   face sweeps do not reach them (its own contacts stop them);
-#: - l_block: voxels along the tip's back edges. A contact there, with its normal
-#:   between the tip face's and a side face's, explains both the deflection and the
-#:   finger's motion as well as the true contact at the front edge does; nothing
-#:   the strategy does sweeps the space beyond the tip.
-_ERROR_GAP = {"sphere": 3.7, "l_block": 23.3}
+#: single-contact tests on (``EpisodeConfig.friction_cone`` = 1.0). Since the strategy
+#: knows only the target volume (the camera prior), not the object's box, no shape
+#: meets the 2 mm: the clearing lines and face sweeps that emptied the far candidates
+#: were laid out on the true faces; the probes now start 10-40 mm out and reach fewer
+#: of them (the issue after "honest ground" is the one that covers the surface).
+#: Before, with the true box: box, cylinder and U-channel within 2 mm, sphere 3.7,
+#: L-block 23.3.
+_ERROR_GAP = {"box": 12.0, "cylinder": 12.0, "sphere": 19.4, "l_block": 24.0, "u_channel": 15.0}
 
 
 @pytest.mark.slow
@@ -86,33 +85,43 @@ def test_deterministic() -> None:
     assert np.array_equal(a.map.dense(), b.map.dense())
 
 
-def test_face_lines_follow_each_side_site_and_stay_outside_the_box() -> None:
+def test_face_lines_follow_a_touched_side_site_just_off_the_surface_it_met() -> None:
     from explorer.runtime.episode import EpisodeRuntime
+    from explorer.strategies.layouts import face_line, finger_section
     from explorer.strategies.sites import Variant
 
     cfg = EpisodeConfig(object=OBJECTS["box"], strategy="scripted", budget=1.0)
     st = make_strategy("scripted")
     assert isinstance(st, ScriptedStrategy)
-    gap = st.options.face_gap
+    o = st.options
     with EpisodeRuntime(cfg) as rt:
         st.reset(rt.context, rt.first)
-        by_site: dict[int, list] = {}
-        for i, site, _ in st.sequence.entries:
-            by_site.setdefault(i, []).append(site)
-        for sites in by_site.values():
-            site = sites[0]
-            lines = [s for s in sites if s.end is not None]
-            if site.top:
-                assert lines == []
-                continue
-            along = np.cross(site.d, [0.0, 0.0, 1.0])
-            offsets = [float((line.p - site.p) @ along) for line in lines]
-            assert offsets == pytest.approx(list(st.options.face_lines))
-            assert all(s.end is None for s in sites[: -len(lines)])  # probes first
-            for line in lines:
-                assert line.end is not None and line.end[2] < site.p[2] < line.p[2]
-                T0, T1 = st.probes.probe_line(line, Variant(0.0, 0.0))
-                for T in (T0, T1):
-                    assert np.allclose(T[:3, 2], [0.0, 0.0, -1.0])
-                    assert st.probes.clear.distal_clear(T, 0.5 * gap)
-                assert not st.probes.clear.distal_clear(T1, 2.0 * gap)  # just off the face
+        seq = st.sequence
+        # lines are not laid out before a site's probes met something
+        assert all(s.end is None for _, s, _ in seq.entries)
+        side = next((i, s) for i, s, v in seq.entries if not s.top and v is None)
+        i, site = side
+        surface = float(site.p @ site.d) + 0.023  # a surface 23 mm inside the target face
+        half = 0.5 * finger_section(rt.context.finger)
+        lines = [face_line(site, off, rt.context, o, surface) for off in o.face_lines]
+        along = np.cross(site.d, [0.0, 0.0, 1.0])
+        for line, off in zip(lines, o.face_lines, strict=True):
+            assert float((line.p - site.p) @ along) == pytest.approx(off)
+            assert line.end is not None and line.end[2] < site.p[2] < line.p[2]
+            # the finger's near face runs face_gap short of the surface met
+            assert float(line.p @ site.d) + half == pytest.approx(surface - o.face_gap)
+            T0, T1 = st.probes.probe_line(line, Variant(0.0, 0.0))
+            for T in (T0, T1):
+                assert np.allclose(T[:3, 2], [0.0, 0.0, -1.0])
+
+        class Touched:  # the executor after a probe at the site touched at `surface`
+            touched, touch_depth, last_truncated = True, surface, False
+
+            def plan_probe(self, s, v):
+                return [s]
+
+        seq._site_now, seq._site_ran = i, True
+        seq.started = next(k for k, (j, _, v) in enumerate(seq.entries) if j == i and v is None)
+        planned = seq.next_probe(Touched())
+        assert planned is not None and planned[0].end is not None
+        assert np.allclose(planned[0].p, lines[0].p) and np.allclose(planned[0].end, lines[0].end)
