@@ -30,7 +30,7 @@ def _run(sub: Sub) -> None:
                    "frame [m] (default 0.5 0; without Z the object rests on the table)")
     r.add_argument("--yaw", type=float, default=0.0, help="rotation about z [rad]")
     r.add_argument("--scale", type=float, default=1.0, help="mesh/primitive scale factor")
-    r.add_argument("--strategy", default="planned", help="planned | scripted | grasp | random | "
+    r.add_argument("--strategy", default="planned", help="planned | scripted | grasp | random_probes | random | "
                    "module:Class (default: planned; grasp explores for a top-down Panda grasp "
                    "and needs --budget 300)")
     r.add_argument("--cost", default=None, help="cost function(s) for planning strategies")
@@ -84,7 +84,7 @@ def _compare(sub: Sub) -> None:
     c = sub.add_parser("compare", help="the same objects and seeds under several strategies")
     c.add_argument("--objects", nargs="+", help="--object forms",
                    default=["box", "cylinder", "sphere", "l_block", "u_channel"])
-    c.add_argument("--strategies", nargs="+", default=["planned", "scripted", "random"])
+    c.add_argument("--strategies", nargs="+", default=["planned", "scripted", "random_probes"])
     c.add_argument("--costs", nargs="+", default=None, help="cost specs for 'planned'")
     c.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     c.add_argument("--budget", type=float, default=60.0, help="simulated seconds per episode")

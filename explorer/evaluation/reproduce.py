@@ -167,6 +167,9 @@ def reproduce_jentoft2011(
             "plane_z_m": PLANE_Z, "layer_z_m": [PLANE_Z - 0.001, PLANE_Z],
             "resolution_m": 0.001, "span_threshold_m": 0.040,
             "contact_threshold_deg": 15.0, "strategy": STRATEGY,
+            # the planar strategy is given the outline: the paper's finger was moved by
+            # hand, by someone who saw the object; the experiment measures localization
+            "motion": "along the known outline, as the paper's experimenter",
             "objects": {k: v[0] for k, v in OBJECTS.items()},
             "metric": "contact error = distance from each Contact voxel centre to the true "
                       "surface minus half a voxel (explorer.evaluation.metrics.map_metrics), "
