@@ -7,7 +7,11 @@ A spec is a mapping (units: m, rad)::
     {"kind": "sphere", "radius": r, ...}
     {"kind": "l_block" | "u_channel", "scale": s, ...}
     {"kind": "mesh" | "urdf", "path": "...", "scale": s, ...}
+    {"kind": "generated", "family": F, "seed": n, "scale": s, ...}
 
+A ``generated`` object is :func:`sim.generated.generate`'s seeded solid (its frame at
+the centre of its bounds); ``position`` and ``yaw`` are given like any other's
+(:meth:`~sim.generated.GeneratedObject.spec` holds the generator's own placement).
 A primitive's frame is at its centre (a cylinder's axis along z); a mesh's or
 URDF's frame is the file's own origin. The frame is placed at ``position``,
 rotated by ``yaw`` about z, coordinates multiplied by ``scale``; a position
@@ -32,9 +36,10 @@ from robots.exceptions import InvalidShapeError
 from robots.poses import make_pose, rotation_about
 from robots.shapes import Box, Cylinder, Mesh, Shape, Sphere, l_block, u_channel
 from sim.exceptions import ObjectPlacementError, ObjectSpecError
+from sim.generated import check_family_seed, generate
 
 #: Object kinds :func:`build_shape` understands.
-KINDS = ("box", "cylinder", "sphere", "l_block", "u_channel", "mesh", "urdf")
+KINDS = ("box", "cylinder", "sphere", "l_block", "u_channel", "generated", "mesh", "urdf")
 #: How far [m] an object may reach below the table plane before it "intersects" it.
 TABLE_TOLERANCE = 1e-6
 
@@ -112,6 +117,8 @@ def build_shape(spec: Mapping[str, Any]) -> Shape | None:
             s = _scale(spec, str(kind))
             base = l_block() if kind == "l_block" else u_channel()
             return Mesh(np.asarray(base.vertices) * s, base.faces, source=str(kind))
+        if kind == "generated":
+            return _generated(spec)
         if kind == "mesh":
             path = _file(spec, (".obj", ".stl"))
             return Mesh.from_file(path, _scale(spec, str(path)))
@@ -122,6 +129,19 @@ def build_shape(spec: Mapping[str, Any]) -> Shape | None:
     except InvalidShapeError as exc:
         raise ObjectSpecError(str(exc)) from exc
     raise ObjectSpecError(f"unknown object kind {kind!r}; known kinds: {', '.join(KINDS)}")
+
+
+def _generated(spec: Mapping[str, Any]) -> Mesh:
+    family, seed = spec.get("family"), spec.get("seed")
+    try:
+        seed = check_family_seed(str(family), seed)
+    except ValueError as exc:
+        raise ObjectSpecError(str(exc)) from exc
+    mesh = generate(str(family), seed).mesh
+    s = _scale(spec, f"gen:{family}:{seed}")
+    if s == 1.0:
+        return mesh  # shared: its signed-distance grids are cached once
+    return Mesh(np.asarray(mesh.vertices) * s, mesh.faces, source=mesh.source)
 
 
 def _position(spec: Mapping[str, Any]) -> list[float] | None:
@@ -151,6 +171,8 @@ def create_object(spec: Mapping[str, Any], client: int) -> PlacedObject:
     R = rotation_about([0.0, 0.0, 1.0], yaw)
     quat = [0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)]
     name = Path(str(spec["path"])).name if "path" in spec else kind
+    if kind == "generated":
+        name = f"gen:{spec['family']}:{spec['seed']}"
     if shape is not None:
         verts = np.asarray(shape.to_trimesh().vertices) @ R.T
         lowest = float(verts[:, 2].min())
@@ -179,7 +201,7 @@ def create_object(spec: Mapping[str, Any], client: int) -> PlacedObject:
             )
     placement = {k: v for k, v in spec.items() if k not in ("position", "yaw")}
     placement.update({"kind": kind, "position": [pos[0], pos[1], z], "yaw": yaw})
-    if kind in ("mesh", "urdf", "l_block", "u_channel"):
+    if kind in ("mesh", "urdf", "l_block", "u_channel", "generated"):
         placement["scale"] = _scale(spec, name)
     return PlacedObject(name, body, placement, shape, make_pose(R, [pos[0], pos[1], z]))
 

@@ -24,11 +24,13 @@ def _run(sub: Sub) -> None:
 
     r = sub.add_parser("run", help="run one exploration episode and write its files")
     r.add_argument("--object", default="box", help="box[:sx,sy,sz] | cylinder[:r,h] | sphere[:r] "
-                   "| l_block | u_channel | PATH.obj | PATH.stl | PATH.urdf (default: box, "
-                   "60 x 40 x 80 mm)")
+                   "| l_block | u_channel | gen:FAMILY:SEED | PATH.obj | PATH.stl | PATH.urdf (default: box, "
+                   "60 x 40 x 80 mm; FAMILY: superquadric, polyhedron, extrusion, union, "
+                   "overhang; seeds 100-103 are the test set)")
     r.add_argument("--position", type=float, nargs="+", metavar="X", help="X Y [Z] of the object "
                    "frame [m] (default 0.5 0; without Z the object rests on the table)")
-    r.add_argument("--yaw", type=float, default=0.0, help="rotation about z [rad]")
+    r.add_argument("--yaw", type=float, default=None, help="rotation about z [rad] (default 0; "
+                   "a generated object's own)")
     r.add_argument("--scale", type=float, default=1.0, help="mesh/primitive scale factor")
     r.add_argument("--strategy", default="planned", help="planned | scripted | grasp | random | "
                    "module:Class (default: planned; grasp explores for a top-down Panda grasp "
@@ -78,7 +80,8 @@ def _grasps(sub: Sub) -> None:
 
 def _compare(sub: Sub) -> None:
     c = sub.add_parser("compare", help="the same objects and seeds under several strategies")
-    c.add_argument("--objects", nargs="+", help="--object forms",
+    c.add_argument("--objects", nargs="+", help="--object forms; gen:test is the 20 generated "
+                   "test objects",
                    default=["box", "cylinder", "sphere", "l_block", "u_channel"])
     c.add_argument("--strategies", nargs="+", default=["planned", "scripted", "random"])
     c.add_argument("--costs", nargs="+", default=None, help="cost specs for 'planned'")

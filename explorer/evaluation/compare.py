@@ -156,8 +156,9 @@ def compare(objects: list[str], strategies: list[str], seeds: list[int], budget:
         ``{"rows": [...], "summary": [...], "files": {"csv", "markdown", "plot"}}``.
     """
     from explorer.exceptions import InvalidInputError
-    from explorer.runtime.config import parse_object
+    from explorer.runtime.config import expand_objects, parse_object
 
+    objects = expand_objects(objects)
     if not (objects and strategies and seeds):
         raise InvalidInputError("compare needs at least one object, strategy and seed")
     if not budget > 0:

@@ -21,6 +21,8 @@ from explorer.exceptions import InvalidInputError
 #: Default dimensions [m] of the primitives when ``--object`` names only the kind.
 DEFAULT_DIMENSIONS = {"box": [0.06, 0.04, 0.08], "cylinder": [0.025, 0.08], "sphere": [0.03]}
 NAMED_OBJECTS = ("l_block", "u_channel")
+#: How ``--object`` names a generated object: ``gen:FAMILY:SEED`` (``gen:test`` in lists).
+GENERATED_PREFIX = "gen:"
 
 
 def _numbers(text: str, count: int, what: str) -> list[float]:
@@ -36,24 +38,33 @@ def _numbers(text: str, count: int, what: str) -> list[float]:
 def parse_object(
     text: str,
     position: Sequence[float] | None = None,
-    yaw: float = 0.0,
+    yaw: float | None = None,
     scale: float = 1.0,
 ) -> dict[str, Any]:
     """Object spec (DESIGN.md's form) from ``--object``, ``--position``, ``--yaw``, ``--scale``.
 
+    ``gen:FAMILY:SEED`` names a generated object (:mod:`sim.generated`); it stands where
+    its generator places it unless ``position`` or ``yaw`` is given. Other objects stand
+    at (0.5, 0) with yaw 0 unless given. None means "not given".
+
     Raises:
-        InvalidInputError: an unknown kind, bad dimensions, position, yaw or scale.
+        InvalidInputError: an unknown kind or family, bad dimensions, seed, position, yaw
+            or scale.
     """
     if not (math.isfinite(scale) and scale > 0):
         raise InvalidInputError(f"--scale must be a positive number, got {scale!r}")
-    if not math.isfinite(yaw):
+    if yaw is not None and not math.isfinite(yaw):
         raise InvalidInputError(f"--yaw must be a finite angle [rad], got {yaw!r}")
     pos = [0.5, 0.0] if position is None else [float(v) for v in position]
     if len(pos) not in (2, 3) or not all(math.isfinite(v) for v in pos):
         raise InvalidInputError(f"--position takes X Y [Z] in [m], got {position!r}")
     spec: dict[str, Any]
     lower = text.lower()
-    if lower.endswith((".obj", ".stl")):
+    if text.startswith(GENERATED_PREFIX):
+        spec = parse_generated(text)
+        pos = spec["position"][:2] if position is None else pos  # lifted onto the table
+        yaw = spec["yaw"] if yaw is None else yaw
+    elif lower.endswith((".obj", ".stl")):
         spec = {"kind": "mesh", "path": str(Path(text).expanduser())}
     elif lower.endswith(".urdf"):
         spec = {"kind": "urdf", "path": str(Path(text).expanduser())}
@@ -73,12 +84,45 @@ def parse_object(
         else:
             raise InvalidInputError(
                 f"unknown object {text!r}; use box[:sx,sy,sz], cylinder[:r,h], sphere[:r], "
-                f"{', '.join(NAMED_OBJECTS)}, or a .obj/.stl/.urdf file"
+                f"{', '.join(NAMED_OBJECTS)}, gen:FAMILY:SEED, or a .obj/.stl/.urdf file"
             )
     if spec["kind"] in ("mesh", "urdf") and not Path(spec["path"]).is_file():
         raise InvalidInputError(f"object file {spec['path']} does not exist")
-    spec.update({"position": pos, "yaw": float(yaw), "scale": float(scale)})
+    spec.update({"position": pos, "yaw": 0.0 if yaw is None else float(yaw),
+                 "scale": float(scale)})  # fmt: skip
     return spec
+
+
+def parse_generated(text: str) -> dict[str, Any]:
+    """The spec of ``gen:FAMILY:SEED`` as its generator places it (kind ``generated``).
+
+    Raises:
+        InvalidInputError: not that form, an unknown family (the message lists them), or a
+            seed that is not an integer >= 0.
+    """
+    from sim.generated import FAMILIES, generate
+
+    parts = text.split(":")
+    if len(parts) != 3 or not parts[0] == "gen":
+        raise InvalidInputError(f"generated objects are gen:FAMILY:SEED, got {text!r}")
+    family, seed_text = parts[1], parts[2]
+    if family not in FAMILIES:
+        raise InvalidInputError(
+            f"unknown generated family {family!r} in {text!r}; families: {', '.join(FAMILIES)}"
+        )
+    if not seed_text.isdigit():
+        raise InvalidInputError(f"seed of {text!r} must be an integer >= 0, got {seed_text!r}")
+    return generate(family, int(seed_text)).spec()
+
+
+def expand_objects(texts: Sequence[str]) -> list[str]:
+    """``--objects`` items with ``gen:test`` expanded to the fixed test set (family-major)."""
+    from sim.generated import TEST_SET
+
+    out: list[str] = []
+    for t in texts:
+        out.extend(f"gen:{f}:{s}" for f, s in TEST_SET) if t == "gen:test" else out.append(t)
+    return out
 
 
 @dataclass(frozen=True)
