@@ -27,6 +27,7 @@ import trimesh
 from numpy.typing import ArrayLike, NDArray
 
 from robots.exceptions import InvalidShapeError
+from robots.mesh_repair import repair_mesh
 from robots.mesh_distance import mesh_closest_face_nb, mesh_signed_distance
 
 
@@ -214,12 +215,16 @@ class Mesh(Shape):
     """A closed (watertight), consistently oriented triangle mesh [m], concave allowed.
 
     Arrays are copied and made read-only, so callers cannot change the shape
-    after construction.
+    after construction. Coincident vertices are merged unless merging them would
+    open the surface (two bodies touching along an edge keep their own vertices).
+    ``repaired`` is a one-line note of what :func:`robots.mesh_repair.repair_mesh`
+    did to make a file a solid (None if the file was one).
     """
 
     vertices: NDArray[np.float64]
     faces: NDArray[np.int64]
     source: str | None = None
+    repaired: str | None = None
     _cache: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
     kind: ClassVar[str] = "mesh"
 
@@ -236,6 +241,10 @@ class Mesh(Shape):
         if f.min() < 0 or f.max() >= len(v):
             raise InvalidShapeError(f"mesh{where}: face indices out of range 0..{len(v) - 1}")
         tm = trimesh.Trimesh(vertices=v, faces=f, process=True)
+        if not tm.is_watertight:
+            unmerged = trimesh.Trimesh(vertices=v, faces=f, process=False)
+            unmerged.remove_unreferenced_vertices()
+            tm = unmerged if unmerged.is_watertight else tm
         if not tm.is_watertight:
             raise InvalidShapeError(f"mesh{where}: not watertight (a closed solid is needed)")
         if tm.volume < 0:
@@ -256,18 +265,28 @@ class Mesh(Shape):
 
     @classmethod
     def from_file(cls, path: str | Path, scale: float = 1.0) -> Mesh:
-        """Load an ``.obj``/``.stl`` (or any format trimesh reads), coordinates times ``scale``."""
+        """Load an ``.obj``/``.stl`` (or any format trimesh reads), coordinates times ``scale``.
+
+        A file that is not a closed solid is repaired where it can be
+        (:func:`robots.mesh_repair.repair_mesh`); ``repaired`` says what was done.
+
+        Raises:
+            InvalidShapeError: no such file, unreadable, or not repairable into a solid.
+        """
         p = Path(path)
         scale = _positive(f"scale for {p}", scale)
         if not p.is_file():
             raise InvalidShapeError(f"mesh file {p} does not exist")
         try:
-            tm = trimesh.load(p, force="mesh", process=True)
+            tm = trimesh.load(p, force="mesh", process=False)
         except Exception as exc:  # trimesh raises many kinds
             raise InvalidShapeError(f"mesh file {p} could not be read: {exc}") from exc
         if not isinstance(tm, trimesh.Trimesh) or len(tm.faces) == 0:
             raise InvalidShapeError(f"mesh file {p} holds no triangles")
-        return cls(np.asarray(tm.vertices) * scale, np.asarray(tm.faces), source=str(p))
+        fixed, note = repair_mesh(np.asarray(tm.vertices) * scale, np.asarray(tm.faces),
+                                  f"mesh file {p}")
+        return cls(np.asarray(fixed.vertices), np.asarray(fixed.faces), source=str(p),
+                   repaired=note)
 
     def signed_distance(self, points: ArrayLike) -> NDArray[np.float64]:  # noqa: D102
         return mesh_signed_distance(_points(points), self.vertices, self.faces)
@@ -290,6 +309,8 @@ class Mesh(Shape):
         out: dict[str, Any] = {"kind": "mesh", "triangles": len(self.faces)}
         if self.source:
             out["path"] = self.source
+        if self.repaired:
+            out["repaired"] = self.repaired
         return out
 
     def sdf_grid(self, spacing: float, pad: float) -> tuple[NDArray, float, NDArray]:

@@ -66,6 +66,12 @@ def episode_config_of(args: argparse.Namespace) -> Any:
     from explorer.strategies import make_strategy
 
     obj = parse_object(args.object, args.position, args.yaw, args.scale)
+    if obj["kind"] == "mesh":
+        from sim.objects import build_shape
+
+        note = getattr(build_shape(obj), "repaired", None)  # a bad file fails here, exit 2
+        if note:
+            progress(f"object file {obj['path']}: repaired ({note})")
     cfg = episode_config(
         obj, args.strategy, args.cost, args.budget, args.resolution, args.seed, args.noise,
         parse_friction(args.friction_cone),
