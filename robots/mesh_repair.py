@@ -22,6 +22,7 @@ note says in one line what was done, e.g. ``merged 12 vertices, filled 1 hole``.
 from __future__ import annotations
 
 from collections import deque
+from itertools import pairwise
 
 import manifold3d as mf
 import numpy as np
@@ -31,8 +32,9 @@ from numpy.typing import NDArray
 from robots.exceptions import InvalidShapeError
 
 
-def repair_mesh(vertices: NDArray, faces: NDArray, where: str = "mesh"
-                ) -> tuple[trimesh.Trimesh, str | None]:
+def repair_mesh(
+    vertices: NDArray, faces: NDArray, where: str = "mesh"
+) -> tuple[trimesh.Trimesh, str | None]:
     """A closed, outward-wound mesh of ``vertices`` (n, 3) [m] and ``faces`` (m, 3).
 
     Returns:
@@ -43,14 +45,15 @@ def repair_mesh(vertices: NDArray, faces: NDArray, where: str = "mesh"
             ``where`` naming the mesh).
     """
     notes: list[str] = []
-    tm = trimesh.Trimesh(np.asarray(vertices, np.float64), np.asarray(faces, np.int64),
-                         process=False)
+    tm = trimesh.Trimesh(
+        np.asarray(vertices, np.float64), np.asarray(faces, np.int64), process=False
+    )
     n = len(tm.vertices)
     tm.merge_vertices()
     tm.remove_unreferenced_vertices()
     _note(notes, n - len(tm.vertices), "merged {} vertices")
     merged = list(notes)
-    f = tm.faces
+    f = np.asarray(tm.faces)
     keep = tm.nondegenerate_faces()
     _note(notes, int((~keep).sum()), "dropped {} degenerate triangles")
     f, repeated, walls = _drop_repeated(f[keep])
@@ -86,14 +89,15 @@ def repair_mesh(vertices: NDArray, faces: NDArray, where: str = "mesh"
     if not pieces:
         raise InvalidShapeError(f"{where}: cannot be made a closed solid (encloses no volume)")
     solids = [_manifold(p, where) for p in pieces]
-    out = trimesh.util.concatenate(pieces) if len(pieces) > 1 else pieces[0]
+    out: trimesh.Trimesh = trimesh.util.concatenate(pieces) if len(pieces) > 1 else pieces[0]  # type: ignore[assignment]
     if len(solids) > 1:
         union = mf.Manifold.batch_boolean(solids, mf.OpType.Add)
         fewer = len(union.decompose()) < len(solids)
         if fewer or union.volume() < sum(s.volume() for s in solids) * (1.0 - 1e-9):
             m = union.to_mesh64()
-            out = trimesh.Trimesh(np.asarray(m.vert_properties)[:, :3],
-                                  np.asarray(m.tri_verts), process=False)
+            out = trimesh.Trimesh(
+                np.asarray(m.vert_properties)[:, :3], np.asarray(m.tri_verts), process=False
+            )
             notes.append(f"joined {len(solids)} bodies by a union")
     if notes == merged:  # merging alone is how an indexed mesh is read from an STL
         return out, None
@@ -159,7 +163,7 @@ def _orient(faces: NDArray) -> tuple[NDArray, int]:
     e, group = _edges(f)
     order = np.argsort(group, kind="stable")
     pairs: dict[int, list[tuple[int, int, int]]] = {}
-    for a, b in zip(order[:-1], order[1:], strict=True):
+    for a, b in pairwise(order):
         if group[a] == group[b]:
             u, w = int(e[a, 0]), int(e[a, 1])
             pairs.setdefault(a // 3, []).append((b // 3, u, w))
@@ -238,5 +242,6 @@ def _manifold(piece: trimesh.Trimesh, where: str) -> mf.Manifold:
     solid = mf.Manifold(mesh)
     if solid.status() != mf.Error.NoError or solid.volume() <= 0.0:
         raise InvalidShapeError(
-            f"{where}: cannot be made a closed solid ({solid.status().name} after repair)")
+            f"{where}: cannot be made a closed solid ({solid.status().name} after repair)"
+        )
     return solid

@@ -27,8 +27,8 @@ import trimesh
 from numpy.typing import ArrayLike, NDArray
 
 from robots.exceptions import InvalidShapeError
-from robots.mesh_repair import repair_mesh
 from robots.mesh_distance import mesh_closest_face_nb, mesh_signed_distance
+from robots.mesh_repair import repair_mesh
 
 
 def _positive(name: str, value: float) -> float:
@@ -303,7 +303,9 @@ class Mesh(Shape):
         return self.vertices.min(axis=0), self.vertices.max(axis=0)
 
     def to_trimesh(self) -> trimesh.Trimesh:  # noqa: D102
-        return trimesh.Trimesh(vertices=self.vertices.copy(), faces=self.faces.copy())
+        # as they are: bodies touching along an edge keep their own vertices there
+        return trimesh.Trimesh(vertices=self.vertices.copy(), faces=self.faces.copy(),
+                               process=False)
 
     def describe(self) -> dict[str, Any]:  # noqa: D102
         out: dict[str, Any] = {"kind": "mesh", "triangles": len(self.faces)}

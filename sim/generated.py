@@ -84,8 +84,13 @@ class GeneratedObject:
 
     def spec(self) -> dict[str, Any]:
         """The object spec (DESIGN.md's form) of this object as placed."""
-        return {"kind": "generated", "family": self.family, "seed": self.seed,
-                "position": list(self.position), "yaw": self.yaw}
+        return {
+            "kind": "generated",
+            "family": self.family,
+            "seed": self.seed,
+            "position": list(self.position),
+            "yaw": self.yaw,
+        }
 
 
 class UnknownFamilyError(ValueError):
@@ -101,7 +106,8 @@ def check_family_seed(family: str, seed: object) -> int:
     """
     if family not in FAMILIES:
         raise UnknownFamilyError(
-            f"unknown generated family {family!r}; families: {', '.join(FAMILIES)}")
+            f"unknown generated family {family!r}; families: {', '.join(FAMILIES)}"
+        )
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ValueError(f"generated object seed must be an integer >= 0, got {seed!r}")
     return int(seed)
@@ -130,9 +136,14 @@ def _acceptable(tm: trimesh.Trimesh) -> bool:
     if len(tm.faces) < 4:
         return False
     ext = tm.extents
-    return bool(MIN_SIZE <= ext.max() <= MAX_SIZE and ext.min() >= MIN_FEATURE
-                and len(tm.faces) < MAX_TRIANGLES and tm.is_watertight
-                and body_count(tm) == 1 and tm.volume > 0)
+    return bool(
+        MIN_SIZE <= ext.max() <= MAX_SIZE
+        and ext.min() >= MIN_FEATURE
+        and len(tm.faces) < MAX_TRIANGLES
+        and tm.is_watertight
+        and body_count(tm) == 1
+        and tm.volume > 0
+    )
 
 
 def body_count(tm: trimesh.Trimesh) -> int:
@@ -169,9 +180,14 @@ def _superquadric(rng: np.random.Generator, seed: int) -> tuple[trimesh.Trimesh,
     eta = np.linspace(-0.5 * math.pi, 0.5 * math.pi, 25)
     omega = np.linspace(-math.pi, math.pi, 48, endpoint=False)
     E, W = np.meshgrid(eta, omega, indexing="ij")
-    pts = np.stack([axes[0] * f(np.cos(E), e1) * f(np.cos(W), e2),
-                    axes[1] * f(np.cos(E), e1) * f(np.sin(W), e2),
-                    axes[2] * f(np.sin(E), e1)], axis=-1).reshape(-1, 3)
+    pts = np.stack(
+        [
+            axes[0] * f(np.cos(E), e1) * f(np.cos(W), e2),
+            axes[1] * f(np.cos(E), e1) * f(np.sin(W), e2),
+            axes[2] * f(np.sin(E), e1),
+        ],
+        axis=-1,
+    ).reshape(-1, 3)
     tm = _to_trimesh(mf.Manifold.hull_points(pts))  # e1, e2 <= 1: the solid is convex
     return tm, {"semi_axes": axes.tolist(), "exponents": [float(e1), float(e2)]}
 
@@ -219,7 +235,8 @@ def _extrusion(rng: np.random.Generator, seed: int) -> tuple[trimesh.Trimesh, di
         reach = _boundary_distance(section, theta)
         slot = mf.CrossSection.square((reach + 1.0, width), center=True)
         slot = slot.translate((0.5 * (reach + 1.0) + reach - depth, 0.0)).rotate(
-            math.degrees(theta))
+            math.degrees(theta)
+        )
         section = section - slot
         notches.append({"width": width, "depth": depth, "angle": theta})
     r = 0.5 * MIN_FEATURE
@@ -232,8 +249,13 @@ def _extrusion(rng: np.random.Generator, seed: int) -> tuple[trimesh.Trimesh, di
         return trimesh.Trimesh(), {}
     height = float(rng.uniform(MIN_FEATURE + 0.005, MAX_SIZE))
     solid = mf.Manifold.extrude(section, height)
-    params = {"size": size.tolist(), "height": height, "notches": notches,
-              "open_close_radius": r, "notch_area": cut}
+    params = {
+        "size": size.tolist(),
+        "height": height,
+        "notches": notches,
+        "open_close_radius": r,
+        "notch_area": cut,
+    }
     return _to_trimesh(solid), params
 
 
@@ -241,8 +263,9 @@ def _boundary_distance(section: mf.CrossSection, theta: float) -> float:
     """Distance [m] from the origin to the far boundary of ``section`` along angle ``theta``."""
     lo = section.bounds()
     reach = float(np.hypot(lo[2] - lo[0], lo[3] - lo[1]))
-    ray = mf.CrossSection.square((reach, 1e-4)).translate((0.0, -0.5e-4)).rotate(
-        math.degrees(theta))
+    ray = (
+        mf.CrossSection.square((reach, 1e-4)).translate((0.0, -0.5e-4)).rotate(math.degrees(theta))
+    )
     hit = ray ^ section
     if hit.is_empty():
         return 0.0
@@ -273,8 +296,14 @@ def _union(rng: np.random.Generator, seed: int) -> tuple[trimesh.Trimesh, dict[s
         euler = rng.uniform(0.0, 360.0, 3) if i else np.array([0.0, 0.0, 0.0])
         offset = centre + rng.uniform(-0.8, 0.8, 3) * half if i else np.zeros(3)
         parts.append(m.rotate(euler.tolist()).translate(offset.tolist()))
-        params.append({"kind": kind, "dims": dims.tolist(), "euler_deg": euler.tolist(),
-                       "centre": offset.tolist()})
+        params.append(
+            {
+                "kind": kind,
+                "dims": dims.tolist(),
+                "euler_deg": euler.tolist(),
+                "centre": offset.tolist(),
+            }
+        )
         centre, half = offset, 0.5 * dims.min() * np.ones(3)  # next centre inside this one
     solid = mf.Manifold.batch_boolean(parts, mf.OpType.Add)
     return _to_trimesh(solid), {"parts": params}
@@ -284,14 +313,20 @@ def _overhang(rng: np.random.Generator, seed: int) -> tuple[trimesh.Trimesh, dic
     """A mushroom, a T-bracket or a block with a handle loop (clearances >= MIN_FEATURE)."""
     variant = OVERHANG_VARIANTS[seed % len(OVERHANG_VARIANTS)]  # each in every 3 seeds
     c = MIN_FEATURE
+    params: dict[str, Any]
     if variant == "mushroom":
         r_stem = rng.uniform(0.5 * c + 0.002, 0.022)
         r_cap = rng.uniform(r_stem + c + 0.002, 0.058)
         h_stem, t_cap = rng.uniform(c + 0.005, 0.06), rng.uniform(c, 0.04)
         stem = mf.Manifold.cylinder(h_stem + 1e-3, r_stem, r_stem, _SEGMENTS)
         cap = mf.Manifold.cylinder(t_cap, r_cap, r_cap, _SEGMENTS).translate((0, 0, h_stem))
-        params = {"clearance": h_stem, "overhang": r_cap - r_stem, "stem_radius": r_stem,
-                  "cap_radius": r_cap, "cap_thickness": t_cap}
+        params = {
+            "clearance": h_stem,
+            "overhang": r_cap - r_stem,
+            "stem_radius": r_stem,
+            "cap_radius": r_cap,
+            "cap_thickness": t_cap,
+        }
         solid = stem + cap
     elif variant == "bracket":
         stem = rng.uniform(c + 0.005, 0.045, 2)
@@ -301,9 +336,14 @@ def _overhang(rng: np.random.Generator, seed: int) -> tuple[trimesh.Trimesh, dic
         post = mf.Manifold.cube((stem[0], stem[1], h_stem + 1e-3))
         cap_w = over[0] + stem[0] + over[1]
         cap = mf.Manifold.cube((cap_w, max(depth, stem[1]), t_cap)).translate(
-            (-over[0], 0.0, h_stem))
-        params = {"clearance": h_stem, "overhang": over.tolist(), "stem": stem.tolist(),
-                  "cap_thickness": t_cap}
+            (-over[0], 0.0, h_stem)
+        )
+        params = {
+            "clearance": h_stem,
+            "overhang": over.tolist(),
+            "stem": stem.tolist(),
+            "cap_thickness": t_cap,
+        }
         solid = post + cap
     else:
         block = rng.uniform([c + 0.005, c + 0.01, 0.1], [0.05, 0.06, MAX_SIZE])
@@ -316,10 +356,13 @@ def _overhang(rng: np.random.Generator, seed: int) -> tuple[trimesh.Trimesh, dic
         y0 = 0.5 * (block[1] - bar)
         lower = mf.Manifold.cube((reach + 1e-3, bar, bar)).translate((block[0] - 1e-3, y0, z0))
         upper = lower.translate((0.0, 0.0, bar + gap_z))
-        outer = mf.Manifold.cube((bar, bar, 2 * bar + gap_z)).translate(
-            (block[0] + gap_x, y0, z0))
-        params = {"clearance": gap_x, "opening": [gap_x, gap_z], "bar": bar,
-                  "block": block.tolist()}
+        outer = mf.Manifold.cube((bar, bar, 2 * bar + gap_z)).translate((block[0] + gap_x, y0, z0))
+        params = {
+            "clearance": gap_x,
+            "opening": [gap_x, gap_z],
+            "bar": bar,
+            "block": block.tolist(),
+        }
         solid = mf.Manifold.batch_boolean([body, lower, upper, outer], mf.OpType.Add)
     params["variant"] = variant
     return _to_trimesh(solid), params
@@ -330,7 +373,12 @@ def _to_trimesh(solid: mf.Manifold) -> trimesh.Trimesh:
     return trimesh.Trimesh(np.asarray(m.vert_properties)[:, :3], np.asarray(m.tri_verts))
 
 
-_BUILDERS: dict[str, Callable[[np.random.Generator, int], tuple[trimesh.Trimesh, dict[str, Any]]]] = {
-    "superquadric": _superquadric, "polyhedron": _polyhedron, "extrusion": _extrusion,
-    "union": _union, "overhang": _overhang,
+_BUILDERS: dict[
+    str, Callable[[np.random.Generator, int], tuple[trimesh.Trimesh, dict[str, Any]]]
+] = {
+    "superquadric": _superquadric,
+    "polyhedron": _polyhedron,
+    "extrusion": _extrusion,
+    "union": _union,
+    "overhang": _overhang,
 }

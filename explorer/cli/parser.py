@@ -24,9 +24,9 @@ def _run(sub: Sub) -> None:
 
     r = sub.add_parser("run", help="run one exploration episode and write its files")
     r.add_argument("--object", default="box", help="box[:sx,sy,sz] | cylinder[:r,h] | sphere[:r] "
-                   "| l_block | u_channel | gen:FAMILY:SEED | PATH.obj | PATH.stl | PATH.urdf (default: box, "
-                   "60 x 40 x 80 mm; FAMILY: superquadric, polyhedron, extrusion, union, "
-                   "overhang; seeds 100-103 are the test set)")
+                   "| l_block | u_channel | gen:FAMILY:SEED | PATH.obj | PATH.stl | PATH.urdf "
+                   "(default: box, 60 x 40 x 80 mm; FAMILY: superquadric, polyhedron, "
+                   "extrusion, union, overhang; seeds 100-103 are the test set)")
     r.add_argument("--position", type=float, nargs="+", metavar="X", help="X Y [Z] of the object "
                    "frame [m] (default 0.5 0; without Z the object rests on the table)")
     r.add_argument("--yaw", type=float, default=None, help="rotation about z [rad] (default 0; "

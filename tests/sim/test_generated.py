@@ -65,7 +65,8 @@ def test_same_seed_same_object_other_seed_other_object():
         assert (a.position, a.yaw) == (b.position, b.yaw)
         c = generate(family, 101)
         assert a.mesh.vertices.shape != c.mesh.vertices.shape or not np.allclose(
-            a.mesh.vertices, c.mesh.vertices)
+            a.mesh.vertices, c.mesh.vertices
+        )
         assert a.yaw != c.yaw
 
 
