@@ -8,6 +8,7 @@ control tick would.
 
 from __future__ import annotations
 
+import dataclasses
 import platform
 import time
 from typing import Any
@@ -21,12 +22,17 @@ from sim.noise import NoiseModel
 from sim.world import World, WorldOptions
 
 
-def run_sim_benchmark(seconds: float = 20.0, seed: int = 0) -> dict[str, Any]:
+def run_sim_benchmark(seconds: float = 20.0, seed: int = 0,
+                      options: WorldOptions | None = None) -> dict[str, Any]:
     """Step the world for ``seconds`` [s] of simulated time; return a JSON-ready dict.
+
+    ``options`` (default: the default world) get the paper's sensor noise.
 
     The finger sweeps back and forth across a box's side (in and out of
     contact) while the kinematics of every observation is evaluated. Keys:
-    ``real_time_factor`` (simulated s per wall s), ``sim_time_s``,
+    ``real_time_factor`` (simulated s per wall s), ``cpu_real_time_factor``
+    (simulated s per s of this process's CPU time: steadier on a shared machine),
+    ``cpu_time_s``, ``sim_time_s``,
     ``wall_time_s``, ``time_step_s``, ``steps``, ``contact_fraction`` (share of
     steps with the distal link touching the box), ``max_deflection_deg``,
     ``rigid_collisions``, ``setup_time_s``.
@@ -37,7 +43,8 @@ def run_sim_benchmark(seconds: float = 20.0, seed: int = 0) -> dict[str, Any]:
     tip = kin.link_poses(q0)[FingerSpec.DISTAL][:3, 3]
     box = {"kind": "box", "size": [0.06, 0.1, float(tip[2]) - 0.01],
            "position": [float(tip[0]) + 0.05, float(tip[1])]}
-    world = World([box], WorldOptions(noise=NoiseModel.paper()), seed=seed)
+    opts = dataclasses.replace(options or WorldOptions(), noise=NoiseModel.paper())
+    world = World([box], opts, seed=seed)
     target = kin.link_poses(q0)[FingerSpec.DISTAL]
     target[0, 3] += 0.025  # 15 mm past the box face: deflects beyond the threshold
     press = kin.ik(FingerSpec.DISTAL, target, q0)
@@ -50,13 +57,14 @@ def run_sim_benchmark(seconds: float = 20.0, seed: int = 0) -> dict[str, Any]:
     n_steps = max(1, round(seconds / dt))
     in_contact = 0
     peak = 0.0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for _ in range(n_steps):
         obs = world.step(path if world.path_done else None)
         kin.link_poses(obs.q_arm, obs.finger_angles)
         peak = max(peak, deflection_angle(obs.finger_angles))
         in_contact += world.in_sensing_contact
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     rigid = world.rigid_collision_count
     world.close()
     sim_time = n_steps * dt
@@ -65,6 +73,8 @@ def run_sim_benchmark(seconds: float = 20.0, seed: int = 0) -> dict[str, Any]:
         "real_time_factor": sim_time / wall,
         "sim_time_s": sim_time,
         "wall_time_s": wall,
+        "cpu_real_time_factor": sim_time / cpu,
+        "cpu_time_s": cpu,
         "time_step_s": dt,
         "steps": n_steps,
         "contact_fraction": in_contact / n_steps,

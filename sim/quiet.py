@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 
 def import_pybullet_quietly() -> None:
@@ -21,5 +23,23 @@ def import_pybullet_quietly() -> None:
         os.dup2(2, 1)
         import pybullet  # noqa: F401
     finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+@contextmanager
+def stdout_to_stderr() -> Iterator[None]:
+    """Send file descriptor 1 to stderr inside the block.
+
+    pybullet's C code prints some messages (e.g. "Constraint Solver: MLCP + Dantzig")
+    on it, which would otherwise land in a JSON result.
+    """
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        sys.stdout.flush()
         os.dup2(saved, 1)
         os.close(saved)

@@ -51,6 +51,10 @@ END_STOP_DAMPING = 4e-3
 #: limits: the compliance is used up, so the contact is as catastrophic as a rigid one.
 END_STOP_LINK = "finger_end_stop"
 _END_STOP = -100
+#: ``setPhysicsEngineParameter`` keywords that :attr:`WorldOptions.engine` may set.
+ENGINE_PARAMETERS = ("erp", "frictionERP", "contactBreakingThreshold", "solverResidualThreshold",
+                     "useSplitImpulse", "splitImpulsePenetrationThreshold", "contactSlop",
+                     "constraintSolverType", "globalCFM", "warmStartingFactor")
 
 
 @dataclass(frozen=True)
@@ -86,6 +90,21 @@ class WorldOptions:
         friction: lateral friction coefficient of the finger and objects [-].
         position_gain: pybullet position-motor gain of the arm [-].
         velocity_gain: pybullet velocity gain of the arm [-].
+        solver_iterations: iterations of pybullet's constraint solver per step
+            (``numSolverIterations``; pybullet's default is 50). Too few leave the
+            contact between the light distal link and an object pressed on by the
+            heavy, stiffly driven arm unconverged: the link sinks in.
+        contact_erp: share [-] of a contact's penetration the solver corrects per
+            step (``contactERP``, in (0, 1]; None: pybullet's default, which is lower).
+        sub_steps: pybullet sub-steps per time step (``numSubSteps``; 0: none).
+        contact_stiffness: contact stiffness [N/m] of the finger links, the objects
+            and the table (``changeDynamics``); None keeps pybullet's rigid contacts
+            (penetration corrected by ERP). Set with ``contact_damping``.
+        contact_damping: contact damping [N s/m] with ``contact_stiffness``.
+        arm_effort_scale: the arm's motor force limits as a fraction of the
+            Panda's effort limits (1: the URDF's) [-].
+        engine: further ``setPhysicsEngineParameter`` keywords as ``(name, value)``
+            pairs (names in :data:`ENGINE_PARAMETERS`), for experiments.
 
     """
 
@@ -98,12 +117,39 @@ class WorldOptions:
     friction: float = 0.5
     position_gain: float = 0.3
     velocity_gain: float = 1.0
+    solver_iterations: int = 50
+    contact_erp: float | None = None
+    sub_steps: int = 0
+    contact_stiffness: float | None = None
+    contact_damping: float | None = None
+    arm_effort_scale: float = 1.0
+    engine: tuple[tuple[str, float | int], ...] = ()
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.time_step) and 0.0 < self.time_step <= 0.02):
             raise OptionsError(f"time_step must be in (0, 0.02] s, got {self.time_step!r}")
         if len(self.q_start) != 7:
             raise OptionsError(f"q_start needs 7 joint angles [rad], got {self.q_start!r}")
+        for name, lo in (("solver_iterations", 1), ("sub_steps", 0)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < lo:
+                raise OptionsError(f"{name} must be an integer >= {lo}, got {value!r}")
+        if self.contact_erp is not None and not (
+                math.isfinite(self.contact_erp) and 0.0 < self.contact_erp <= 1.0):
+            raise OptionsError(f"contact_erp must be in (0, 1], got {self.contact_erp!r}")
+        if (self.contact_stiffness is None) != (self.contact_damping is None):
+            raise OptionsError("contact_stiffness and contact_damping go together, got "
+                               f"{self.contact_stiffness!r} and {self.contact_damping!r}")
+        for name in ("contact_stiffness", "contact_damping", "arm_effort_scale"):
+            value = getattr(self, name)
+            if value is not None and not (math.isfinite(value) and value > 0.0):
+                raise OptionsError(f"{name} must be positive and finite, got {value!r}")
+        engine = tuple((str(k), v if isinstance(v, int) else float(v)) for k, v in self.engine)
+        unknown = sorted({k for k, _ in engine} - set(ENGINE_PARAMETERS))
+        if unknown:
+            raise OptionsError(f"unknown engine parameters {unknown}; known: "
+                               f"{', '.join(ENGINE_PARAMETERS)}")
+        object.__setattr__(self, "engine", engine)
 
 
 class World:
@@ -137,7 +183,13 @@ class World:
         opts, cid = self.options, self._cid
         pb.setTimeStep(opts.time_step, physicsClientId=cid)
         pb.setGravity(0.0, 0.0, -opts.gravity, physicsClientId=cid)
-        pb.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=cid)
+        pb.setPhysicsEngineParameter(deterministicOverlappingPairs=1,
+                                     numSolverIterations=opts.solver_iterations,
+                                     numSubSteps=opts.sub_steps, physicsClientId=cid)
+        if opts.contact_erp is not None:
+            pb.setPhysicsEngineParameter(contactERP=opts.contact_erp, physicsClientId=cid)
+        if opts.engine:
+            pb.setPhysicsEngineParameter(**dict(opts.engine), physicsClientId=cid)
         # A thin slab rather than an infinite plane: the plane's AABB would overlap every
         # link and cost a narrow-phase test per link and step.
         table_col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=TABLE_HALF_EXTENTS,
@@ -158,7 +210,7 @@ class World:
         self._arm = [by_joint[j] for j in ARM_JOINTS]
         self._finger = [by_joint[j] for j in self.spec.JOINTS]
         self._all = self._arm + self._finger
-        self._efforts = [info[j][10] for j in self._arm]
+        self._efforts = [opts.arm_effort_scale * info[j][10] for j in self._arm]
         self._finger_lo = [lim[0] for lim in self.spec.joint_limits]
         self._finger_hi = [lim[1] for lim in self.spec.joint_limits]
         self._kp = [self.options.position_gain] * 7
@@ -189,6 +241,12 @@ class World:
             check_clear_of(obj, self.robot, cid)
             self.objects.append(obj)
         self._names = {self.table: TABLE_NAME, **{o.body: o.name for o in self.objects}}
+        bodies = [(self.table, -1), *((o.body, -1) for o in self.objects),
+                  *((self.robot, link) for link in self.link_names)]
+        if opts.contact_stiffness is not None:
+            for body, link in bodies:
+                pb.changeDynamics(body, link, contactStiffness=opts.contact_stiffness,
+                                  contactDamping=opts.contact_damping, physicsClientId=cid)
         self._state0 = pb.saveState(physicsClientId=cid)
 
     # ------------------------------------------------------------------ episode

@@ -15,7 +15,7 @@ from typing import Any
 
 from explorer.exceptions import InvalidInputError
 
-BENCHMARKS = ("sweep", "memory", "sim", "episode", "batch", "planning")
+BENCHMARKS = ("sweep", "memory", "sim", "sinking", "episode", "batch", "planning")
 
 
 def progress(msg: str) -> None:
@@ -39,6 +39,13 @@ def bench(args: argparse.Namespace) -> int:
 
         progress("stepping the arm and finger against a box")
         result = run_sim_benchmark(seed=args.seed)
+    elif args.what == "sinking":
+        from sim.quiet import stdout_to_stderr
+        from sim.sinking import run_sinking_benchmark
+
+        progress("pushing the finger onto a box top with each simulator setting")
+        with stdout_to_stderr():
+            result = run_sinking_benchmark()
     elif args.what == "episode":
         from explorer.evaluation.bench import bench_episode
 
