@@ -32,14 +32,18 @@ from sim.noise import NoiseModel, UniformStream
 from sim.objects import PlacedObject, check_clear_of, create_object
 from sim.observation import Observation
 
-#: Observed bound [m] on how far the distal link penetrates an object it presses on at
-#: the default settings, while the deflection is within the joint limits (measured
-#: about 0.03 mm; see tests/sim/test_world.py) and the force bends the joint: a force
-#: whose line passes near the compliant joint bends it little, and the link can sink
-#: in by more (up to 1.8 mm measured on an edge). Past the limits the arm pushes the
-#: finger rigidly (recorded as an END_STOP_LINK rigid collision) and penetration can
-#: reach several mm. The sweeper's margin must cover this tolerance.
-CONTACT_PENETRATION_TOLERANCE = 1e-3
+#: Observed bound [m] on how far the distal link penetrates an object at the default
+#: settings (800 solver iterations, contact ERP 0.8; ``explorer bench sinking``), while
+#: the deflection is within the joint limits: a press that bends the joint 0.06 mm, a
+#: push tilted 0.35 rad 0 mm when the deflection reaches 8 or 15 deg (0.52 mm before, as
+#: the tip, jammed by friction, slips), an axial push that
+#: the joint cannot sense 0.06-0.08 mm with the arm stalled; 60 s episodes of the shipped
+#: strategies up to 0.43 mm, in single-step impacts of the deflected tip on a top face.
+#: With pybullet's 50 iterations the tilted push sank up to 7.7 mm and an axial one
+#: 0.86 mm. Past the limits the arm pushes the finger rigidly (recorded as an
+#: END_STOP_LINK rigid collision) and penetration can be deeper. The sweeper's margin
+#: must cover this tolerance.
+CONTACT_PENETRATION_TOLERANCE = 0.6e-3
 TABLE_NAME = "table"
 #: Half extents [m] of the table slab; its top face is the plane z = 0.
 TABLE_HALF_EXTENTS = (2.0, 2.0, 0.05)
@@ -93,7 +97,9 @@ class WorldOptions:
         solver_iterations: iterations of pybullet's constraint solver per step
             (``numSolverIterations``; pybullet's default is 50). Too few leave the
             contact between the light distal link and an object pressed on by the
-            heavy, stiffly driven arm unconverged: the link sinks in.
+            heavy, stiffly driven arm unconverged: the link sinks in (7.7 mm at 50 in
+            ``explorer bench sinking``'s tilted push). The solver stops once its
+            residual is small, so iterations cost little out of hard contacts.
         contact_erp: share [-] of a contact's penetration the solver corrects per
             step (``contactERP``, in (0, 1]; None: pybullet's default, which is lower).
         sub_steps: pybullet sub-steps per time step (``numSubSteps``; 0: none).
@@ -117,8 +123,8 @@ class WorldOptions:
     friction: float = 0.5
     position_gain: float = 0.3
     velocity_gain: float = 1.0
-    solver_iterations: int = 50
-    contact_erp: float | None = None
+    solver_iterations: int = 800
+    contact_erp: float | None = 0.8
     sub_steps: int = 0
     contact_stiffness: float | None = None
     contact_damping: float | None = None

@@ -6,8 +6,9 @@ import pytest
 
 from robots.finger import FingerSpec, deflection_angle
 from sim.control import JointPath
-from sim.exceptions import CommandError
+from sim.exceptions import CommandError, OptionsError
 from sim.noise import NoiseModel, worst_case_link_error
+from sim.sinking import measure_sinking
 from sim.world import (
     CONTACT_PENETRATION_TOLERANCE,
     END_STOP_LINK,
@@ -57,6 +58,7 @@ def test_pressing_into_a_box_deflects_past_the_threshold_and_the_box_stays(kin):
         assert world.sensing_contacts()
         assert world.rigid_collision_count == 0
         assert world.max_sensing_penetration < CONTACT_PENETRATION_TOLERANCE
+        assert world.max_sensing_penetration < 0.1e-3  # measured 0.06 mm
         np.testing.assert_array_equal(world.object_poses()[0], pose0)
 
 
@@ -206,13 +208,14 @@ def test_noise_presets_by_name():
         NoiseModel.from_name("loud")
 
 
-def test_an_axial_push_is_not_sensed_and_the_link_sinks_in(kin):
+def test_an_axial_push_is_not_sensed_and_the_rigid_box_keeps_the_link_out(kin):
     """The sensing blind spot: a force along the finger passes through the compliant joint.
 
     The finger points straight down onto a box top 5 mm below its tip; pushing on
-    1 mm past the touch does not bend the joint, and pybullet lets the link sink
-    in far deeper than a press that bends it (measured 0.09 deg, 0.86 mm;
-    ``max_sensing_penetration``, reported by episodes as ``finger_penetration_max_mm``).
+    1 mm past the touch does not bend the joint (measured 0.26 deg), and the box,
+    rigid as the paper assumes, stalls the arm rather than let the link in (measured
+    0.08 mm; 0.86 mm with pybullet's 50 solver iterations; ``max_sensing_penetration``,
+    reported by episodes as ``finger_penetration_max_mm``).
     """
     centre = kin.link_poses(Q0)[FingerSpec.DISTAL][:3, 3]  # distal centre: z spans +-0.03
     top = centre[2] - 0.03 - 0.005  # 5 mm below the tip
@@ -225,4 +228,35 @@ def test_an_axial_push_is_not_sensed_and_the_link_sinks_in(kin):
             peak = max(peak, deflection_angle(world.step().finger_angles))
         assert world.sensing_contacts()
         assert peak < math.radians(1.0)  # far under the 15 deg detector threshold
-        assert world.max_sensing_penetration > 0.0005  # vs 0.03 mm in a bending press
+        assert world.max_sensing_penetration < 0.15e-3
+
+
+def test_a_tilted_push_is_sensed_before_the_link_sinks_into_the_box():
+    """A finger tilted 0.35 rad, pushed straight down at 10 mm/s (``explorer bench sinking``).
+
+    The distal link is not in the box when the deflection reaches 8 or 15 deg (measured
+    0 mm; with pybullet's 50 solver iterations it sank 7.7 mm and never bent to 8 deg).
+    """
+    result = measure_sinking(tilt=0.35)
+    assert result["rigid_collisions"] == 0
+    assert result["sinking_mm"]["8deg"] is not None and result["sinking_mm"]["8deg"] <= 0.2
+    assert result["sinking_mm"]["15deg"] is not None and result["sinking_mm"]["15deg"] <= 0.2
+    assert result["max_sinking_mm"] < 0.6  # measured 0.52 mm, when the jammed tip slips
+
+
+@pytest.mark.parametrize(
+    ("fields", "match"),
+    [
+        ({"solver_iterations": 0}, "solver_iterations"),
+        ({"solver_iterations": 50.0}, "solver_iterations"),
+        ({"sub_steps": -1}, "sub_steps"),
+        ({"contact_erp": 1.5}, "contact_erp"),
+        ({"contact_stiffness": 1e6}, "go together"),
+        ({"contact_stiffness": -1.0, "contact_damping": 1.0}, "contact_stiffness"),
+        ({"arm_effort_scale": 0.0}, "arm_effort_scale"),
+        ({"engine": (("numSolverIterations", 10),)}, "unknown engine parameters"),
+    ],
+)
+def test_bad_solver_options_are_rejected(fields, match):
+    with pytest.raises(OptionsError, match=match):
+        WorldOptions(**fields)
