@@ -32,9 +32,9 @@ def _run(sub: Sub) -> None:
     r.add_argument("--yaw", type=float, default=None, help="rotation about z [rad] (default 0; "
                    "a generated object's own)")
     r.add_argument("--scale", type=float, default=1.0, help="mesh/primitive scale factor")
-    r.add_argument("--strategy", default="planned", help="planned | scripted | grasp | random_probes | random | "
-                   "module:Class (default: planned; grasp explores for a top-down Panda grasp "
-                   "and needs --budget 300)")
+    r.add_argument("--strategy", default="planned", help="planned | scripted | grasp | "
+                   "random_probes | random | module:Class (default: planned; grasp explores "
+                   "for a top-down Panda grasp and needs --budget 300)")
     r.add_argument("--cost", default=None, help="cost function(s) for planning strategies")
     r.add_argument("--budget", type=float, default=60.0, help="simulated seconds (default 60)")
     r.add_argument("--resolution", type=float, default=0.001, help="voxel edge [m] (default 1 mm)")
