@@ -68,6 +68,12 @@ class FingerSpec:
         distal_mass: mass [kg] of the distal link (uniform density).
         contact_threshold: deflection magnitude [rad] the finger is sized for
             (the paper's 15 deg); the detector may use its own.
+        edge_radius: the links' box edges and corners are rounded by this [m]: the
+            solid is the box shrunk by it and grown by a ball of it. 1 mm is what
+            Bullet's collision margin makes of a URDF box (measured: a sharp edge
+            0.414 mm, a corner 0.732 mm outside the simulated link; see
+            tests/sim/test_world.py); a real finger's edges are rounded too. The
+            sweeper empties voxels only inside the rounded links.
 
     """
 
@@ -86,6 +92,7 @@ class FingerSpec:
     proximal_mass: float = 0.02
     distal_mass: float = 0.01
     contact_threshold: float = math.radians(15.0)
+    edge_radius: float = 0.001
 
     #: Link names, as in the generated URDF and in kinematics results.
     PROXIMAL: ClassVar[str] = "finger_proximal"
@@ -116,6 +123,10 @@ class FingerSpec:
             if not math.isfinite(value) or value <= 0.0:
                 raise FingerSpecError(f"{name} must be positive and finite, got {value!r}")
             object.__setattr__(self, name, value)
+        rho = float(self.edge_radius)
+        if not math.isfinite(rho) or rho < 0.0:
+            raise FingerSpecError(f"edge_radius must be a finite length >= 0 [m], got {rho!r}")
+        object.__setattr__(self, "edge_radius", rho)
 
     @property
     def shapes(self) -> dict[str, Shape]:

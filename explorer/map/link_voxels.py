@@ -46,12 +46,19 @@ class LinkVoxelizer:
             voxels and grown before collecting contact candidates.
         mesh_grid_spacing: sample spacing [m] of a mesh link's distance grid
             (default: a quarter of the voxel edge).
+        edge_radius: a box link's edges and corners are rounded by this [m] (the
+            link is the box shrunk by it, grown by a ball of it: what Bullet's
+            collision margin makes of a box). Voxels are emptied inside the sharp
+            box shrunk by :attr:`inside_margin`, which lies inside the rounded one
+            shrunk by ``margin``; contact candidates are collected as for the sharp
+            box (which holds the rounded one), so both stay conservative.
     """
 
     shape: Shape
     resolution: float
     margin: float
     mesh_grid_spacing: float | None = None
+    edge_radius: float = 0.0
     kind: int = field(init=False)
     params: NDArray[np.float64] = field(init=False, repr=False)
     grid: NDArray[np.float64] = field(init=False, repr=False)
@@ -67,8 +74,12 @@ class LinkVoxelizer:
             raise InvalidInputError(f"resolution must be a positive length in [m], got {res!r}")
         if not np.isfinite(margin) or margin < 0.0:
             raise InvalidInputError(f"margin must be a finite length >= 0 in [m], got {margin!r}")
+        rho = float(self.edge_radius)
+        if not np.isfinite(rho) or rho < 0.0:
+            raise InvalidInputError(f"edge_radius must be a finite length >= 0 in [m], got {rho!r}")
         object.__setattr__(self, "resolution", res)
         object.__setattr__(self, "margin", margin)
+        object.__setattr__(self, "edge_radius", rho)
         s = self.shape
         grid, grid_origin, spacing = _NO_GRID, np.zeros(3), 1.0
         if isinstance(s, Box):
@@ -98,10 +109,22 @@ class LinkVoxelizer:
             object.__setattr__(self, name, value)
 
     # -- parameters shared by kernel and reference -------------------------------
+    @property
+    def inside_margin(self) -> float:
+        """Box only: how far [m] the sharp box is shrunk for the voxels it empties.
+
+        The sharp box shrunk by ``margin + (r - margin) (1 - 1/sqrt 3)`` (``r`` the edge
+        radius, when above the margin) lies inside the rounded box shrunk by
+        ``margin``: its corners, the farthest points, are then ``r - margin`` from
+        the box of half sizes ``h - r``.
+        """
+        rho, m = self.edge_radius, self.margin
+        return m + max(rho - m, 0.0) * (1.0 - 1.0 / np.sqrt(3.0))
+
     def box_shrunk_half_extents(self, R: NDArray[np.float64]) -> NDArray[np.float64]:
         """Box only: half-extents the voxel *centre* must satisfy, per box axis [m]."""
         a = (np.abs(R[0]) + np.abs(R[1])) + np.abs(R[2])
-        return self.params - self.margin - 0.5 * self.resolution * a
+        return self.params - self.inside_margin - 0.5 * self.resolution * a
 
     @property
     def sdf_threshold(self) -> float:

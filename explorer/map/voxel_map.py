@@ -279,7 +279,7 @@ class VoxelMap:
                     R,
                     p,
                     link.params,
-                    link.margin,
+                    link.inside_margin,
                 )
             else:
                 status, e, c = K.sweep_sdf(

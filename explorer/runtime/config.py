@@ -144,7 +144,10 @@ class EpisodeConfig:
             target volume when none is given (the stand-in for the vision system;
             :mod:`explorer.runtime.prior`), cut at the table top.
         target: explicit target volume ``[[x0, y0, z0], [x1, y1, z1]]`` [m], or None;
-            it must hold the whole object.
+            it must hold the whole object, unless ``target_slice``.
+        target_slice: the explicit target is a slice through the object, not a box
+            that holds it (the planar reproduction's one-voxel layer, whose strategy
+            is guided by the known outline): it is not checked to hold the object.
         margin: sweeper safety margin [m]; None derives it from the noise bound
             and the simulator's penetration bound.
         span_threshold: contact-set extent classified as localized [m].
@@ -173,6 +176,7 @@ class EpisodeConfig:
     noise: str = "none"
     target_prior: tuple[float, float] = PRIOR_MARGIN_RANGE
     target: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    target_slice: bool = False
     margin: float | None = None
     span_threshold: float = 0.040
     tip_margin: float | None = None

@@ -91,6 +91,8 @@ def target_prior(world: World, cfg: EpisodeConfig) -> TargetPrior:
     """The episode's target volume: ``cfg.target`` if given, else the camera's draw."""
     lo, hi = object_bounds(world)
     if cfg.target is not None:
+        if cfg.target_slice:
+            return explicit_prior(cfg.target[0], cfg.target[1])
         return explicit_prior(cfg.target[0], cfg.target[1], lo, hi)
     return camera_prior(lo, hi, cfg.seed, cfg.target_prior)
 
@@ -135,6 +137,7 @@ class EpisodeRuntime:
                     margin=self.margin,
                     span_threshold=cfg.span_threshold,
                     tip_margin=self.tip_margin,
+                    edge_radius=world.spec.edge_radius,
                     contact_model=(
                         None if cfg.friction_cone is None else FrictionCone(cfg.friction_cone)
                     ),

@@ -61,6 +61,10 @@ class SweeperOptions:
             nothing. In a detected contact the joint is bent, the force has a
             lever and the link does not sink, so the whole link (shrunk by
             ``margin``) empties as usual.
+        edge_radius: the box links' edges and corners are rounded by this [m]
+            (:attr:`robots.finger.FingerSpec.edge_radius`): voxels are emptied
+            only inside the rounded links
+            (:attr:`explorer.map.link_voxels.LinkVoxelizer.inside_margin`).
     """
 
     margin: float = 0.0005
@@ -68,9 +72,10 @@ class SweeperOptions:
     reopen_distance: float | None = 0.002
     contact_model: FrictionCone | None = None
     tip_margin: float = 0.0
+    edge_radius: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("margin", "span_threshold", "tip_margin"):
+        for name in ("margin", "span_threshold", "tip_margin", "edge_radius"):
             v = getattr(self, name)
             if not isinstance(v, int | float) or not np.isfinite(v) or v < 0:
                 raise InvalidInputError(
@@ -129,7 +134,8 @@ class Sweeper:
         self.map = vmap
         # prepared at the map's resolution, so the map's own check can be skipped
         self._links = {
-            name: LinkVoxelizer(shape, vmap.resolution, self.options.margin)
+            name: LinkVoxelizer(shape, vmap.resolution, self.options.margin,
+                                edge_radius=self.options.edge_radius)
             for name, shape in links.items()
         }
         self._sensing = tuple(sensing)
@@ -137,8 +143,9 @@ class Sweeper:
         # link with a tip margin, the one without the tip's last tip_margin (emptying
         # only) with the shift [m] of that shorter box's centre along the link's z
         tip = self.options.tip_margin
-        self._sweep_links: list[tuple[str, LinkVoxelizer, tuple[LinkVoxelizer, float] | None]] = []
-        for name, link in self._links.items():
+        self._sweep_links: list[tuple[str, list[LinkVoxelizer],
+                                      tuple[list[LinkVoxelizer], float] | None]] = []
+        for name in self._links:
             shape, tipless = links[name], None
             if tip > 0 and name in self._sensing and isinstance(shape, Box):
                 sx, sy, sz = shape.size
@@ -146,9 +153,8 @@ class Sweeper:
                     raise InvalidInputError(
                         f"tip_margin {tip!r} m must be shorter than link {name!r} ({sz!r} m)"
                     )
-                short = LinkVoxelizer(Box((sx, sy, sz - tip)), vmap.resolution, self.options.margin)
-                tipless = (short, -0.5 * tip)
-            self._sweep_links.append((name, link, tipless))
+                tipless = (self._emptying(Box((sx, sy, sz - tip)), vmap.resolution), -0.5 * tip)
+            self._sweep_links.append((name, self._emptying(shape, vmap.resolution), tipless))
         self._sets: list[ContactSet] = []
         self._in_contact = False
         self._last_open_corners: NDArray[np.float64] | None = None
@@ -189,6 +195,30 @@ class Sweeper:
         }
 
     # -- the algorithm ------------------------------------------------------------------
+    def _emptying(self, shape: Shape, resolution: float) -> list[LinkVoxelizer]:
+        """The voxelizers whose inside voxels a link at a pose empties.
+
+        A box with edges rounded by ``r`` (``options.edge_radius``) above the margin
+        ``m`` empties the union of three sharp boxes, each the box cut by ``r - m``
+        on every side but those across one axis: shrunk by ``m``, each lies inside the
+        rounded box shrunk by ``m`` (a point of it is at most ``r - m`` out from the
+        box of half sizes ``h - r``, along that one axis). Faces keep the margin,
+        edges and corners lose the rounding.
+        """
+        m, rho = self.options.margin, self.options.edge_radius
+        if not isinstance(shape, Box) or rho <= m:
+            return [LinkVoxelizer(shape, resolution, m)]
+        cut = 2.0 * (rho - m)
+        size = np.asarray(shape.size, dtype=np.float64)
+        parts = []
+        for axis in range(3):
+            s = size - cut
+            s[axis] = size[axis]
+            if np.all(s > 0):
+                sx, sy, sz = (float(v) for v in s)
+                parts.append(LinkVoxelizer(Box((sx, sy, sz)), resolution, m))
+        return parts
+
     def update(
         self,
         poses: Mapping[str, ArrayLike],
@@ -212,17 +242,18 @@ class Sweeper:
         self.updates += 1
         emptied = contact_emptied = 0
         swept = []
-        for name, link, tipless in self._sweep_links:
+        for name, parts, tipless in self._sweep_links:
             T = checked[name]
             if tipless is not None and not in_contact:
-                link, dz = tipless
+                parts, dz = tipless
                 T = T.copy()
                 T[:3, 3] += dz * T[:3, 2]
-            r = self.map.sweep_checked(link, T)
-            emptied += r.emptied
-            contact_emptied += r.contact_emptied
-            if r.contact_emptied:
-                swept.append(candidate_box(self.map.grid, link, T))
+            for link in parts:
+                r = self.map.sweep_checked(link, T)
+                emptied += r.emptied
+                contact_emptied += r.contact_emptied
+                if r.contact_emptied:
+                    swept.append(candidate_box(self.map.grid, link, T))
         falsified: list[int] = []
         if contact_emptied:
             falsified = self._narrow(swept, t)

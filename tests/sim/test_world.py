@@ -260,3 +260,33 @@ def test_a_tilted_push_is_sensed_before_the_link_sinks_into_the_box():
 def test_bad_solver_options_are_rejected(fields, match):
     with pytest.raises(OptionsError, match=match):
         WorldOptions(**fields)
+
+
+def test_the_simulated_finger_is_its_box_with_edges_rounded_by_the_spec_edge_radius() -> None:
+    """Bullet rounds a URDF box by its collision margin; the model says by how much."""
+    import pybullet as pb
+
+    w = World([{"kind": "sphere", "radius": 0.025, "position": [0.8, 0.5]}])
+    try:
+        cid, rho = w.client, w.spec.edge_radius
+        link = next(k for k, v in w.link_names.items() if v == w.spec.DISTAL)
+        state = pb.getLinkState(w.robot, link, computeForwardKinematics=True, physicsClientId=cid)
+        p = np.asarray(state[0])
+        R = np.asarray(pb.getMatrixFromQuaternion(state[1])).reshape(3, 3)
+        half = 0.5 * np.asarray(w.spec.distal.size)
+        ball = pb.createCollisionShape(pb.GEOM_SPHERE, radius=0.005, physicsClientId=cid)
+        # a ball touching the sharp box at a face, an edge and a corner
+        for corner in ([1, 0, 0], [1, 1, 0], [1, 1, 1]):
+            c = np.asarray(corner, dtype=float)
+            u = c / np.linalg.norm(c)
+            on_box = c * half + (1 - c) * 0.0
+            body = pb.createMultiBody(0, ball, basePosition=(R @ (on_box + 0.005 * u) + p).tolist(),
+                                      physicsClientId=cid)
+            pb.performCollisionDetection(physicsClientId=cid)
+            gap = min(q[8] for q in pb.getClosestPoints(w.robot, body, 0.01, linkIndexA=link,
+                                                         physicsClientId=cid))
+            k = int(c.sum())  # the rounded solid is rho (sqrt k - 1) short of the sharp box
+            assert gap == pytest.approx(rho * (np.sqrt(k) - 1.0), abs=2e-5)
+            pb.removeBody(body, physicsClientId=cid)
+    finally:
+        w.close()

@@ -73,10 +73,9 @@ def test_run_on_a_generated_object_records_its_placement(tmp_path):
 
 
 @pytest.mark.slow
-# the scripted sweep touches the holed box within 10 s; over the wider edge-sharing pair
-# it has not come down to the object yet, so that run shows only that the map stays sound
-@pytest.mark.parametrize(("make", "touches"), [(holed_box, True), (edge_sharing_boxes, False)])
-def test_a_repaired_mesh_gives_a_sound_map(tmp_path, capsys, make, touches):
+# 40 s: the probes start from the target volume, 10-40 mm out, and both objects are touched
+@pytest.mark.parametrize("make", [holed_box, edge_sharing_boxes])
+def test_a_repaired_mesh_gives_a_sound_map(tmp_path, capsys, make):
     path = tmp_path / "broken.obj"
     make(path)
     out = tmp_path / "run"
@@ -87,7 +86,7 @@ def test_a_repaired_mesh_gives_a_sound_map(tmp_path, capsys, make, touches):
         "--strategy",
         "scripted",
         "--budget",
-        "10",
+        "40",
         "--quiet",
         "--out",
         str(out),
@@ -95,5 +94,5 @@ def test_a_repaired_mesh_gives_a_sound_map(tmp_path, capsys, make, touches):
     assert cli.main(argv) == 0
     assert f"object file {path}: repaired (" in capsys.readouterr().err
     m = json.loads((out / "episode.json").read_text())["metrics"]
-    assert (m["contacts_detected"] > 0) == touches  # the finger touched the repaired solid
+    assert m["contacts_detected"] > 0  # the finger touched the repaired solid
     assert m["soundness_violations"] == 0

@@ -187,7 +187,8 @@ def test_in_simulation_every_set_holds_a_true_contact(name: str) -> None:
     """Ground truth (pybullet's contact points) lies in every set the model narrowed."""
     from explorer.runtime.config import parse_object
 
-    cfg = EpisodeConfig(object=parse_object(name), strategy="scripted", budget=30.0)
+    # 60 s: the probes start from the target volume, 10-40 mm out, and take a while to touch
+    cfg = EpisodeConfig(object=parse_object(name), strategy="scripted", budget=60.0)
     strategy = make_strategy(cfg.strategy)
     checked = 0
     with EpisodeRuntime(cfg) as rt:
