@@ -175,6 +175,8 @@ def compare(args: argparse.Namespace) -> int:
         Path(args.out),
         costs=args.costs,
         workers=args.workers,
+        noises=args.noise,
+        progress=progress,
     )
     for name, path in result["files"].items():
         print(f"{name}: {path}")

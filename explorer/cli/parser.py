@@ -91,6 +91,9 @@ def _compare(sub: Sub) -> None:
     c.add_argument("--costs", nargs="+", default=None, help="cost specs for 'planned'")
     c.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     c.add_argument("--budget", type=float, default=60.0, help="simulated seconds per episode")
+    c.add_argument("--noise", nargs="+", default=["none"], metavar="PRESET",
+                   help="sensor noise presets, each a set of rows labelled @PRESET "
+                   "(default: none)")
     _many_episodes(c, "compare")
     c.set_defaults(func=commands.compare)
 

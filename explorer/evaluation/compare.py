@@ -24,7 +24,7 @@ import io
 import json
 import multiprocessing as mp
 import traceback
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from itertools import product
 from pathlib import Path
@@ -55,8 +55,9 @@ class CompareTask:
 
     @property
     def label(self) -> str:
-        """Strategy and cost, as the table and the plot name it."""
-        return self.strategy + (f" [{self.cost}]" if self.cost else "")
+        """Strategy, cost and noise, as the table and the plot name it."""
+        return (self.strategy + (f" [{self.cost}]" if self.cost else "")
+                + noise_suffix(self.noise))
 
     @property
     def id(self) -> str:
@@ -66,6 +67,11 @@ class CompareTask:
         key = json.dumps(asdict(self), sort_keys=True).encode()
         slug = "".join(ch if ch.isalnum() else "_" for ch in f"{self.object}-{self.strategy}")
         return f"{slug[:40]}-s{self.seed}-{hashlib.sha1(key).hexdigest()[:8]}"
+
+
+def noise_suffix(noise: str) -> str:
+    """What a label says of its noise preset (nothing for ``none``)."""
+    return "" if noise == "none" else f" @{noise}"
 
 
 def _strategy_takes_cost(name: str) -> bool:
@@ -141,19 +147,25 @@ def _star(args: tuple[dict[str, Any], str]) -> dict[str, Any]:
 
 
 def tasks_of(objects: Sequence[str], strategies: Sequence[str], seeds: Sequence[int],
-             budget: float, costs: Sequence[str] | None = None) -> list[CompareTask]:
+             budget: float, costs: Sequence[str] | None = None,
+             noises: Sequence[str] = ("none",)) -> list[CompareTask]:
     """Every combination, in a fixed order; costs only for strategies that take one."""
     out = []
-    for o, s in product(objects, strategies):
+    for n, o, s in product(noises, objects, strategies):
         cs = list(costs) if (costs and _strategy_takes_cost(s)) else [""]
         for c, seed in product(cs, seeds):
-            out.append(CompareTask(o, s, c, int(seed), float(budget)))
+            out.append(CompareTask(o, s, c, int(seed), float(budget), noise=n))
     return out
 
 
 def compare(objects: list[str], strategies: list[str], seeds: list[int], budget: float,
-            out_dir: Path, costs: list[str] | None = None, workers: int = 1) -> dict[str, Any]:
+            out_dir: Path, costs: list[str] | None = None, workers: int = 1,
+            noises: Sequence[str] = ("none",),
+            progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Run the comparison and write its table (CSV, Markdown) and plot; see the module doc.
+
+    ``noises``: the sensor noise presets, each a set of rows (labelled ``@preset``).
+    ``progress`` gets one line per finished episode.
 
     Returns:
         ``{"rows": [...], "summary": [...], "files": {"csv", "markdown", "plot"}}``.
@@ -168,17 +180,31 @@ def compare(objects: list[str], strategies: list[str], seeds: list[int], budget:
         raise InvalidInputError(f"budget must be a positive number of seconds, got {budget!r}")
     for o in objects:
         parse_object(o)  # a bad object fails before anything runs
+    from sim.noise import NOISE_PRESETS
+
+    bad = [n for n in noises if n not in NOISE_PRESETS]
+    if bad or not noises:
+        raise InvalidInputError(f"unknown noise preset(s) {bad}; known: {', '.join(NOISE_PRESETS)}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    tasks = tasks_of(objects, strategies, seeds, budget, costs)
+    tasks = tasks_of(objects, strategies, seeds, budget, costs, noises)
     payloads = [(asdict(t), str(out)) for t in tasks]
+
+    def done(k: int, row: dict[str, Any]) -> dict[str, Any]:
+        if progress is not None:
+            progress(f"[{k}/{len(payloads)}] {row['id']}: {row['status']}")
+        return row
+
     if workers <= 1:
-        rows = [_star(p) for p in payloads]
+        rows = [done(k + 1, _star(p)) for k, p in enumerate(payloads)]
     else:
         from sim.quiet import import_pybullet_quietly
 
         with mp.get_context("spawn").Pool(workers, import_pybullet_quietly) as pool:
-            rows = pool.map(_star, payloads, chunksize=1)
+            by_id = {}
+            for k, row in enumerate(pool.imap_unordered(_star, payloads), start=1):
+                by_id[row["id"]] = done(k, row)
+        rows = [by_id[t.id] for t in tasks]
     summary = summarize(rows)
     files = {"csv": out / "compare.csv", "markdown": out / "compare.md",
              "plot": out / "coverage_time.png"}
@@ -231,10 +257,14 @@ def summarize(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                 (r["planning_time_p50_s"] for r in ok if r.get("planning_time_p50_s") is not None),
                 default=None),
             "localized_median": _median([r.get("contact_sets_localized") for r in ok]),
+            "coverage_5mm_median": _median([r.get("coverage_5mm") for r in ok]),
+            "coverage_5mm_bound_median": _median([r.get("coverage_5mm_bound") for r in ok]),
+            "contact_error_p95_mm_median": _median([r.get("contact_error_p95_mm") for r in ok]),
         }
         # ``random`` (unguarded) is a crash reference, never a denominator
+        suffix = noise_suffix(str(rs[0].get("noise", "none")))
         for b in BASELINES:
-            ref = base.get((o, b))
+            ref = base.get((o, b + suffix))
             entry[f"vs_{b}"] = (cov / ref if cov is not None and ref else None)
         out.append(entry)
     return out
@@ -254,8 +284,9 @@ def markdown(summary: Sequence[dict[str, Any]], budget: float, seeds: Sequence[i
             "| x random_probes "
             "| x scripted | localized (median) | rigid collisions (max) "
             "| soundness violations (max) | finger penetration [mm] (max) "
-            "| planning p50 [s] (max) |\n"
-            "|---|---|---|---|---|---|---|---|---|---|---|---|\n")
+            "| planning p50 [s] (max) | coverage_5mm (median) | coverage_5mm_bound (median) "
+            "| contact error p95 [mm] (median) |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n")
     lines = [
         f"Budget {budget:g} s simulated, seeds {list(seeds)}; medians over seeds.\n\n", head]
     for e in summary:
@@ -267,7 +298,9 @@ def markdown(summary: Sequence[dict[str, Any]], budget: float, seeds: Sequence[i
             f"| {_fmt(e['localized_median'], '.1f')} | {_fmt(e['rigid_collisions_max'])} "
             f"| {_fmt(e['soundness_violations_max'])} "
             f"| {_fmt(e['finger_penetration_max_mm'], '.2f')} "
-            f"| {_fmt(e['planning_time_p50_s_max'], '.3f')} |\n")
+            f"| {_fmt(e['planning_time_p50_s_max'], '.3f')} "
+            f"| {_fmt(e['coverage_5mm_median'])} | {_fmt(e['coverage_5mm_bound_median'])} "
+            f"| {_fmt(e['contact_error_p95_mm_median'], '.1f')} |\n")
     return "".join(lines)
 
 

@@ -75,3 +75,19 @@ def test_tiny_comparison_writes_table_and_plot(tmp_path: Path) -> None:
         assert (tmp_path / "cmp" / "episodes" / r["id"] / "curve.csv").is_file()
         assert (tmp_path / "cmp" / "episodes" / r["id"] / "episode.json").is_file()
     assert "| sphere | random |" in Path(files["markdown"]).read_text()
+
+
+def test_noise_presets_are_rows_of_their_own_with_their_own_baseline() -> None:
+    from explorer.evaluation.compare import tasks_of
+
+    tasks = tasks_of(["box"], ["random_probes", "scripted"], [0], 5.0, noises=["none", "paper"])
+    assert [t.label for t in tasks] == ["random_probes", "scripted", "random_probes @paper",
+                                        "scripted @paper"]
+    rows = [_row("box", "random_probes", 0, 0.02), _row("box", "scripted", 0, 0.04),
+            _row("box", "random_probes @paper", 0, 0.01, noise="paper"),
+            _row("box", "scripted @paper", 0, 0.04, noise="paper")]
+    by = {e["label"]: e for e in summarize(rows)}
+    assert by["scripted"]["vs_random_probes"] == pytest.approx(2.0)
+    assert by["scripted @paper"]["vs_random_probes"] == pytest.approx(4.0)
+    with pytest.raises(InvalidInputError, match="noise"):
+        compare(["box"], ["scripted"], [0], 1.0, Path("/nonexistent/never"), noises=["loud"])
