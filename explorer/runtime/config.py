@@ -154,9 +154,9 @@ class EpisodeConfig:
         tip_margin: extra sweeper margin [m] at the distal link's tip while no
             contact is detected (:class:`explorer.sweeping.sweeper.SweeperOptions`), against
             the unsensed sinking of a force through the compliant joint; None:
-            what :data:`BLIND_SINKING_BOUND` needs beyond ``margin`` and the half
-            voxel by which a voxel centre must lie inside the object to count
-            (1.2 mm at 1 mm voxels without noise).
+            what :data:`BLIND_SINKING_BOUND` needs beyond ``margin``, so that no
+            emptied voxel's *cube* reaches into where the tip may have sunk (1.7 mm
+            without noise; it was 1.2 mm, derived from the voxel-centre test).
         contact_threshold_deg: deflection that means contact [deg].
         friction_cone: largest finger-object friction coefficient assumed by the
             single-contact tests that narrow each new contact set by the direction

@@ -40,7 +40,9 @@ from sim.world import World, WorldOptions
 #: voxels); ``finger_penetration_max_mm`` in the metrics reports it.
 PENETRATION_BOUND = 0.0002
 #: How far [m] the distal link's tip has sunk unsensed into an object, at most, with the
-#: shipped strategies (measured 1.84 mm on the U-channel's rim, 60 s ``scripted``).
+#: shipped strategies (measured 1.84 mm on the U-channel's rim, 60 s ``scripted``, with
+#: pybullet's default solver; with the stiffer one now, 0.68 mm on the box's top edge,
+#: 0.43 on the L-block: kept at 1.9 until the generated test set has been measured).
 BLIND_SINKING_BOUND = 0.0019
 #: Stretch [s] over which a held contact's motion is checked (the motion test of
 #: :mod:`explorer.sweeping.contact_model`): short enough that a sliding contact's point of
@@ -123,7 +125,7 @@ class EpisodeRuntime:
             self.tip_margin = (
                 cfg.tip_margin
                 if cfg.tip_margin is not None
-                else max(0.0, BLIND_SINKING_BOUND - self.margin - 0.5 * cfg.resolution)
+                else max(0.0, BLIND_SINKING_BOUND - self.margin)
             )
             self.prior = target_prior(world, cfg)
             self.target_lo, self.target_hi = self.prior.lo, self.prior.hi
