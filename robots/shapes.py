@@ -288,8 +288,10 @@ class Mesh(Shape):
         return cls(np.asarray(fixed.vertices), np.asarray(fixed.faces), source=str(p),
                    repaired=note)
 
-    def signed_distance(self, points: ArrayLike) -> NDArray[np.float64]:  # noqa: D102
-        return mesh_signed_distance(_points(points), self.vertices, self.faces)
+    def signed_distance(self, points: ArrayLike, cap: float | None = None
+                        ) -> NDArray[np.float64]:
+        """Signed distance [m] (negative inside); beyond ``cap`` [m] reported as ``cap``."""
+        return mesh_signed_distance(_points(points), self.vertices, self.faces, cap)
 
     def normals(self, points: ArrayLike) -> NDArray[np.float64]:
         """Outward normal of the triangle nearest each point."""

@@ -120,7 +120,7 @@ def free_coverage(vmap: VoxelMap, solids: Sequence[Solid]) -> float:
         ijk = np.stack(
             np.meshgrid(*[np.arange(ilo[a], ihi[a]) for a in range(3)], indexing="ij"), axis=-1
         ).reshape(-1, 3)
-        occupied += int(np.count_nonzero(s.signed_distance(g.centers(ijk)) < 0.0))
+        occupied += int(np.count_nonzero(s.signed_distance(g.centers(ijk), cap=1e-9) < 0.0))
     total = int(np.prod(vmap.grid.shape))
     free = total - occupied
     return float(counts[State.EMPTY] / free) if free > 0 else 0.0

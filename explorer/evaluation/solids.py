@@ -11,7 +11,7 @@ import trimesh
 from numpy.typing import NDArray
 
 from robots.poses import as_pose, invert, make_pose, rotation_about, transform_points
-from robots.shapes import Box, Cylinder, Shape, Sphere
+from robots.shapes import Box, Cylinder, Mesh, Shape, Sphere
 
 
 @dataclass(frozen=True, eq=False)
@@ -25,9 +25,17 @@ class Solid:
     def __post_init__(self) -> None:
         object.__setattr__(self, "pose", as_pose(self.pose, f"pose of {self.name}"))
 
-    def signed_distance(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Signed distance [m] of world points to the solid's surface."""
-        return self.shape.signed_distance(transform_points(invert(self.pose), points))
+    def signed_distance(self, points: NDArray[np.float64], cap: float | None = None
+                        ) -> NDArray[np.float64]:
+        """Signed distance [m] of world points to the solid's surface.
+
+        With ``cap`` [m], a mesh may report a distance beyond it as ``cap`` (the sign
+        stays exact): a query that only compares with a small threshold goes faster.
+        """
+        local = transform_points(invert(self.pose), points)
+        if cap is not None and isinstance(self.shape, Mesh):
+            return self.shape.signed_distance(local, cap)
+        return self.shape.signed_distance(local)
 
     def world_bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """World AABB [m]."""

@@ -87,7 +87,7 @@ def _cubes_meet_sampled(centres: NDArray[np.float64], res: float, solid: Solid, 
     meet = np.zeros(len(centres), dtype=bool)
     for s in range(0, len(centres), 256):  # 729 probes a cube: in chunks
         pts = (centres[s:s + 256, None, :] + probes[None]).reshape(-1, 3)
-        depth = solid.signed_distance(pts).reshape(-1, len(probes))
+        depth = solid.signed_distance(pts, cap=2.0 * tol).reshape(-1, len(probes))
         meet[s:s + 256] = np.any(depth < -tol, axis=1)
     tm: trimesh.Trimesh = solid.shape.to_trimesh()
     count = int(np.ceil(float(tm.area) / (0.25 * res) ** 2))
@@ -122,7 +122,8 @@ def cube_soundness_violations(vmap: VoxelMap, solids: Sequence[Solid],
         if not len(ijk):
             continue
         c = g.centers(ijk)
-        near = s.signed_distance(c) < _SQRT3_2 * res  # a farther centre's cube is clear of it
+        # a farther centre's cube is clear of it
+        near = s.signed_distance(c, cap=res) < _SQRT3_2 * res
         ijk, c = ijk[near], c[near]
         if not len(ijk):
             continue
@@ -150,7 +151,8 @@ def soundness_violations(vmap: VoxelMap, solids: Sequence[Solid]) -> int:
     for s in solids:
         ijk = _voxels_near(vmap, s, State.EMPTY)
         if len(ijk):
-            bad += int(np.count_nonzero(s.signed_distance(vmap.grid.centers(ijk)) < 0.0))
+            bad += int(np.count_nonzero(
+                s.signed_distance(vmap.grid.centers(ijk), cap=1e-9) < 0.0))
     return bad
 
 
@@ -168,11 +170,11 @@ def strict_soundness_violations(vmap: VoxelMap, solids: Sequence[Solid]) -> int:
             continue
         c = vmap.grid.centers(ijk)
         # a voxel whose centre is farther than its half diagonal cannot hold the solid
-        near = s.signed_distance(c) < 0.8660254037844387 * vmap.resolution
+        near = s.signed_distance(c, cap=vmap.resolution) < 0.8660254037844387 * vmap.resolution
         c = c[near]
         if not len(c):
             continue
         probes = (c[:, None, :] + offsets[None] * vmap.resolution).reshape(-1, 3)
-        inside = (s.signed_distance(probes) < 0.0).reshape(len(c), -1).any(axis=1)
+        inside = (s.signed_distance(probes, cap=1e-9) < 0.0).reshape(len(c), -1).any(axis=1)
         bad += int(np.count_nonzero(inside))
     return bad

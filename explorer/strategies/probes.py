@@ -12,12 +12,10 @@ nothing goes back the way it came. A **clearing line** (a site with ``end``)
 runs the finger held straight down from ``p`` to ``end``, guarded the same way.
 
 Safety by construction: every commanded configuration keeps the rigid bodies
-(arm and proximal link) ``clearance`` outside the target volume, or inside it
-only in voxels the map has emptied, and above the table
-(:class:`~explorer.strategies.motions.Clearance`); only the compliant distal
-link ever enters unexplored space, tilted so that its far part touches first,
-with a long lever for the deflection. Nothing of the object is known but the
-target volume and the map.
+(arm and proximal link) ``clearance`` outside the target volume, or in voxels
+the map has emptied, and above the table (:class:`~.motions.Clearance`); only
+the compliant distal link ever enters unexplored space, tilted so that its far
+part touches first. Nothing is known of the object but the target and the map.
 
 :class:`ProbeExecutor` plans probes (:meth:`~ProbeExecutor.plan_probe`) and runs
 them tick by tick (:meth:`~ProbeExecutor.next_command`); which probe comes next
@@ -172,13 +170,13 @@ class ProbeExecutor:
         self._plan: list[Segment] = []
         self._current: Segment | None = None
         self._defl_now = self._defl0 = 0.0
+        self._emptied = 1  # voxels emptied since the map was last read
         self.touched = False
         self.approach_contacts = 0
         self.probe_frame = None
 
     @property
-    def touched(self) -> bool:
-        """See the class doc; clearing it forgets :attr:`touch_depth` too."""
+    def touched(self) -> bool:  # noqa: D102 (see the class doc; clearing forgets touch_depth)
         return self._touched
 
     @touched.setter
@@ -254,7 +252,7 @@ class ProbeExecutor:
                 break
             n_ok += 1
         self.last_truncated, approach = n_ok < len(approach), approach[:n_ok]
-        T_end = distal_pose(kin, approach[-1])
+        T_end = distal_pose(kin, approach[-1])  # how far it reaches, for a rerun
         self.last_reach = float(np.max(self.clear.distal_corners(T_end) @ site.d))
         if n_ok < 3:
             return None
@@ -419,6 +417,7 @@ class ProbeExecutor:
         new path, or None (carry on; also when nothing is left to run).
         """
         self._defl_now = defl = deflection_angle(tick.obs.finger_angles)
+        self._emptied += tick.update.emptied
         seg = self._current
         q = np.asarray(tick.obs.q_arm, dtype=np.float64)
         if seg is not None and seg.kind == "sweep" and not tick.in_contact and (
@@ -440,8 +439,9 @@ class ProbeExecutor:
             # no contact on the whole approach: go back the way it came (a clearing
             # line too, where it ends too close beside the box for a transfer)
             return self._send(Segment(seg.waypoints[::-1], self.v_fast, False))
-        if sweeper is not None:  # the rigid bodies may use what was emptied so far
+        if sweeper is not None and self._emptied:  # the rigid bodies may use what was emptied
             self.clear.update_map(MapSnapshot.of(SweeperMapView(sweeper)))
+            self._emptied = 0
         plan = next_probe()
         if plan is None:
             self._current = None

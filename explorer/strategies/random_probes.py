@@ -40,20 +40,23 @@ class RandomProbesOptions(ProbeOptions):
         spread: largest angle [rad] between an approach and the face's inward normal.
         tilt_spread: the finger's tilt is the executor's ``tilt`` (``top_tilt`` on
             the top) plus a uniform draw in ``[-tilt_spread, tilt_spread]`` [rad].
-        tries: random draws per probe before giving up for this tick (a draw
+        tries: random draws per probe before giving up for a while (a draw
             whose start or approach is out of reach is dropped).
+        idle_ticks: control ticks to wait after ``tries`` draws all failed.
         sweep: see :class:`ProbeOptions` (0 here: back off, no face sweeps).
     """
 
     spread: float = 0.6
     tilt_spread: float = 0.3
     tries: int = 20
+    idle_ticks: int = 24
     sweep: float = 0.0
 
     def validate(self) -> None:  # noqa: D102
         super().validate()
         self.require_at_least(0.0, "spread", "tilt_spread")
         self.require_positive("tries")
+        self.require_at_least(0, "idle_ticks")
 
 
 class RandomProbesStrategy(Strategy[RandomProbesOptions]):
@@ -70,6 +73,7 @@ class RandomProbesStrategy(Strategy[RandomProbesOptions]):
         self.probes = start_probes(ctx, obs, self.options)
         self.drawn = 0
         self.planned = 0
+        self._idle = 0
 
     def draw(self) -> tuple[Site, Variant]:
         """A random site on the target volume's top or sides, and a random tilt."""
@@ -103,12 +107,16 @@ class RandomProbesStrategy(Strategy[RandomProbesOptions]):
         return Site(p, d, face == "top"), Variant(rng.uniform(-o.tilt_spread, o.tilt_spread), 0.0)
 
     def _next(self) -> list[Segment] | None:
+        if self._idle > 0:
+            self._idle -= 1
+            return None
         for _ in range(self.options.tries):
             site, var = self.draw()
             plan = self.probes.plan_probe(site, var)
             if plan is not None:
                 self.planned += 1
                 return plan
+        self._idle = self.options.idle_ticks
         return None
 
     def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | None:  # noqa: D102

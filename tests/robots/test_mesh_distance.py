@@ -64,3 +64,35 @@ def test_sphere_mesh_is_the_sphere_within_its_facet_error():
     inside, outside = rho < inner, rho > RADIUS
     assert inside.sum() > 500 and outside.sum() > 500
     assert np.all(sd[inside] < 0.0) and np.all(sd[outside] > 0.0)
+
+
+@pytest.mark.parametrize("family", ["superquadric", "union", "overhang"])
+def test_the_binned_kernel_equals_brute_force_on_generated_meshes(family):
+    from robots.mesh_distance import GRID_CELLS, mesh_signed_distance_grid, mesh_signed_distance_nb
+    from sim.generated import generate
+
+    mesh = generate(family, 100).mesh
+    rng = np.random.default_rng(7)
+    p = _points_around(mesh, rng, 3000)
+    tri = np.ascontiguousarray(mesh.vertices[mesh.faces])
+    brute = mesh_signed_distance_nb(p, tri)
+    lo, hi = tri.reshape(-1, 3).min(axis=0), tri.reshape(-1, 3).max(axis=0)
+    cell = float(np.max(hi - lo)) / GRID_CELLS
+    n = np.maximum(np.ceil((hi - lo + 1e-9) / cell).astype(np.int64), 1)
+    binned = mesh_signed_distance_grid(p, tri, lo - 1e-9, cell, n)
+    assert np.count_nonzero(brute < 0) > 300 and np.count_nonzero(brute > 0) > 300
+    np.testing.assert_array_equal(np.sign(binned), np.sign(brute))
+    np.testing.assert_allclose(binned, brute, rtol=0.0, atol=TWIN_TOLERANCE)
+    np.testing.assert_array_equal(mesh.signed_distance(p), binned)  # the shape takes it
+
+
+def test_a_capped_distance_keeps_its_sign_and_everything_under_the_cap() -> None:
+    from sim.generated import generate
+
+    mesh = generate("union", 101).mesh
+    p = _points_around(mesh, np.random.default_rng(3), 4000)
+    full = mesh.signed_distance(p)
+    cap = 0.002
+    capped = mesh.signed_distance(p, cap)
+    np.testing.assert_array_equal(np.sign(capped), np.sign(full))
+    np.testing.assert_array_equal(capped, np.clip(full, -cap, cap))
