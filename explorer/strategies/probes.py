@@ -175,8 +175,8 @@ class ProbeExecutor:
         self.approach_contacts = 0
         self.probe_frame = None
 
-    @property
-    def touched(self) -> bool:  # noqa: D102 (see the class doc; clearing forgets touch_depth)
+    @property  # see the class doc; clearing it forgets touch_depth
+    def touched(self) -> bool:  # noqa: D102
         return self._touched
 
     @touched.setter
@@ -256,8 +256,7 @@ class ProbeExecutor:
         self.last_reach = float(np.max(self.clear.distal_corners(T_end) @ site.d))
         if n_ok < 3:
             return None
-        transfer = self._plan_transfer(distal_pose(kin, self.q_ref), T0, approach[0])
-        if transfer is None:
+        if (transfer := self._plan_transfer(distal_pose(kin, self.q_ref), T0, approach[0])) is None:
             return None
         self.probe_frame = (T0, site.d, roll_axis(T0, site))
         kind = "approach" if site.end is None else "clear"
@@ -333,6 +332,7 @@ class ProbeExecutor:
         o = self.options
         w = seg.waypoints
         k = int(np.argmin(np.max(np.abs(w - q), axis=1)))
+        back = np.vstack([q[None], w[: max(k, 1)][::-1]])  # from here, never ahead first
         self.touched = True
         if seg.kind == "approach":
             self.approach_contacts += 1
@@ -365,9 +365,9 @@ class ProbeExecutor:
         if seg.kind == "sweep":
             # back to where the sweep started and carry on with the rest of the plan
             self._plan = rest[1:] if rest and not rest[0].guarded else rest
-            return self._send(Segment(w[: k + 1][::-1], self.v_slow, False))
+            return self._send(Segment(back, self.v_slow, False))
         self._plan = []
-        return self._send(Segment(w[: k + 1][::-1], self.v_slow, False))
+        return self._send(Segment(back, self.v_slow, False))
 
     def _sweep_moves(self, T: NDArray, d: NDArray) -> list[NDArray]:
         """Tangential moves [m] that sweep the shells of the distal link's leading faces."""
