@@ -48,10 +48,12 @@ class LinkVoxelizer:
             (default: a quarter of the voxel edge).
         edge_radius: a box link's edges and corners are rounded by this [m] (the
             link is the box shrunk by it, grown by a ball of it: what Bullet's
-            collision margin makes of a box). Voxels are emptied inside the sharp
-            box shrunk by :attr:`inside_margin`, which lies inside the rounded one
-            shrunk by ``margin``; contact candidates are collected as for the sharp
-            box (which holds the rounded one), so both stay conservative.
+            collision margin makes of a box). :meth:`inside` (and a sweep of this
+            voxelizer) takes the sharp box shrunk by :attr:`inside_margin`, which
+            lies inside the rounded one shrunk by ``margin``; :meth:`touches`
+            grows the sharp box (which holds the rounded one): both conservative.
+            The sweeper collects candidates with this and empties, more tightly,
+            the union of three sharp boxes (``Sweeper._emptying``).
     """
 
     shape: Shape

@@ -193,7 +193,6 @@ class ProbeSequence:
         self.deepen, self.deepen_step = int(deepen), float(deepen_step)
         self._first = self._deepened = 0
         self._reach = -np.inf
-        self.reruns = 0
 
     @property
     def site_now(self) -> int:
@@ -216,7 +215,6 @@ class ProbeSequence:
                 plan = probes.plan_probe(first, v0 if v0 is not None else Variant(0.0, 0.0))
                 if plan is not None and probes.last_reach >= self._reach + self.deepen_step:
                     self._reach = probes.last_reach
-                    self.reruns += 1
                     return plan
                 probes.last_truncated = False
             if self.started >= len(self.entries):

@@ -63,8 +63,9 @@ class SweeperOptions:
             ``margin``) empties as usual.
         edge_radius: the box links' edges and corners are rounded by this [m]
             (:attr:`robots.finger.FingerSpec.edge_radius`): voxels are emptied
-            only inside the rounded links
-            (:attr:`explorer.map.link_voxels.LinkVoxelizer.inside_margin`).
+            only inside the rounded links (:meth:`Sweeper._emptying`), and contact
+            candidates are collected as for the sharp box shrunk by
+            :attr:`explorer.map.link_voxels.LinkVoxelizer.inside_margin`.
     """
 
     margin: float = 0.0005
