@@ -44,7 +44,7 @@ import numpy as np
 
 from explorer.runtime.strategy import DONE, Done, Strategy, StrategyContext, Tick
 from explorer.strategies.layouts import ProbeSequence, finger_section, probe_variants, start_probes
-from explorer.strategies.probes import ProbeOptions
+from explorer.strategies.probe_options import ProbeOptions
 from explorer.strategies.sites import Z_AXIS, Segment, Site
 from explorer.sweeping.sweeper import Sweeper
 from robots.hand import panda_hand_geometry

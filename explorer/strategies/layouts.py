@@ -21,7 +21,8 @@ from numpy.typing import NDArray
 
 from explorer.runtime.options import Options
 from explorer.runtime.strategy import StrategyContext
-from explorer.strategies.probes import ProbeExecutor, ProbeOptions
+from explorer.strategies.probe_options import ProbeOptions
+from explorer.strategies.probes import ProbeExecutor
 from explorer.strategies.sites import Z_AXIS, Segment, Site, Variant
 from robots.finger import FingerSpec
 from sim.observation import Observation

@@ -25,15 +25,14 @@ is the strategy's, asked through a callback.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from explorer.runtime.options import Options
 from explorer.runtime.planning_view import SweeperMapView
 from explorer.runtime.strategy import StrategyContext, Tick
 from explorer.strategies.motions import Clearance, distal_pose, line_waypoints
+from explorer.strategies.probe_options import ProbeOptions
 from explorer.strategies.sites import (
     Z_AXIS,
     Segment,
@@ -48,77 +47,6 @@ from planners.map_view import MapSnapshot
 from robots.finger import FingerSpec, deflection_angle
 from sim.control import JointPath
 from sim.observation import Observation
-
-
-@dataclass(frozen=True)
-class ProbeOptions(Options):
-    """How probes move (the executor's options).
-
-    Attributes:
-        tilt: angle [rad] of the finger axis from straight down at side sites
-            (tip towards the object).
-        top_tilt: angle [rad] of the finger axis from straight down at top
-            sites; above ``atan(friction)`` (0.46 rad for 0.5) the tip slides
-            on the face instead of jamming, and the normal force has a long
-            lever about the compliant joint.
-        roll: extra tilt [rad] of the rolled probes, both ways.
-        side: offset [m] of the side-sweep probes along the roll axis, both ways.
-        psi: turn [rad] of the distal link about its own axis.
-        standoff: distance [m] outside the target volume where approaches start.
-        depth: how far [m] into the target volume an approach may run (less where
-            the rigid bodies would leave the space they may use).
-        clearance: distance [m] the arm and proximal link keep from the
-            target volume and from the table.
-        empty_clearance: distance [m] the arm and proximal link keep from the
-            voxels of the target volume that are not Empty, where they enter it.
-        tip_height: lowest height [m] of the distal link's corners above the table.
-        approach_step: waypoint spacing [m] of guarded approaches.
-        transfer_step: waypoint spacing [m] of transfers.
-        clear_step: waypoint spacing [m] of clearing lines (they run in free
-            space, mostly: the arm stops at each waypoint).
-        approach_velocity: joint speed limit [rad/s] of approaches (default:
-            half the context's limit).
-        max_velocity: joint speed limit [rad/s] of transfers (default: the context's).
-        max_acceleration: joint acceleration limit [rad/s^2] of every path.
-        sweep: after a contact the deflected link is backed off ``backoff`` [m]
-            along the approach and each face of it (with ``trailing``, the faces
-            that trailed too) is swept by a short guarded move tangential to the
-            surface, so that the face sinks this far [m] into where its shell was
-            (the contact set's free voxels); 0 disables the sweeps.
-        backoff: see ``sweep`` [m].
-        trailing: sweep the trailing faces too (see ``sweep``).
-        touch: deflection [rad] read as the first touch (well under the
-            detector's threshold, above the sensor noise).
-    """
-
-    tilt: float = 0.5
-    top_tilt: float = 0.9
-    roll: float = 0.25
-    side: float = 0.004
-    psi: float = 0.0
-    standoff: float = 0.012
-    depth: float = 0.08
-    clearance: float = 0.01
-    empty_clearance: float = 0.004
-    tip_height: float = 0.004
-    approach_step: float = 0.004
-    transfer_step: float = 0.03
-    clear_step: float = 0.012
-    approach_velocity: float | None = None
-    max_velocity: float | None = None
-    max_acceleration: float = 2.0
-    sweep: float = 0.004
-    backoff: float = 0.001
-    trailing: bool = True
-    touch: float = 0.06
-
-    def validate(self) -> None:  # noqa: D102
-        self.require_finite("tilt", "top_tilt", "roll", "psi")
-        self.require_at_least(0.0, "side", "standoff", "depth", "clearance", "tip_height",
-                              "sweep", "backoff", "touch", "empty_clearance")
-        self.require_positive("approach_step", "transfer_step", "clear_step", "max_acceleration")
-        self.require_positive("approach_velocity", "max_velocity", optional=True)
-
 
 #: Plans the next probe (its segments), or None when there is none now.
 NextProbe = Callable[[], list[Segment] | None]
@@ -139,6 +67,8 @@ class ProbeExecutor:
             approach direction the deflected distal link reached at a contact (the
             surface met, as the sensors and kinematics place it), or None.
         approach_contacts: contacts detected on approaches since :meth:`reset`.
+        complies: times since :meth:`reset` that an unguarded move caught the finger
+            on something and the arm followed the finger (``ProbeOptions.strain``).
         probe_frame: ``(start pose, approach direction, roll axis)`` of the last
             probe planned; the back-off and the sweeps after a contact use it.
         q_ref: the arm configuration [rad] the last commanded motion ends at.
@@ -169,7 +99,9 @@ class ProbeExecutor:
         self.q_ref = np.asarray(obs.q_arm, dtype=np.float64).copy()
         self._plan: list[Segment] = []
         self._current: Segment | None = None
-        self._defl_now = self._defl0 = 0.0
+        self._defl_now = self._defl0 = self._defl_min = 0.0
+        self._complied = 0  # times the running probe followed the finger
+        self.complies = 0
         self._emptied = 1  # voxels emptied since the map was last read
         self.touched = False
         self.approach_contacts = 0
@@ -259,6 +191,7 @@ class ProbeExecutor:
         if (transfer := self._plan_transfer(distal_pose(kin, self.q_ref), T0, approach[0])) is None:
             return None
         self.probe_frame = (T0, site.d, roll_axis(T0, site))
+        self._complied = 0
         kind = "approach" if site.end is None else "clear"
         return [*transfer, Segment(approach, self.v_slow, True, kind)]
 
@@ -401,7 +334,35 @@ class ProbeExecutor:
             q = w[-1]
         return segs
 
+    def _comply(self, q: NDArray, obs: Observation) -> JointPath | None:
+        """Follow the finger caught on the object, then go back to the probe's start.
+
+        The arm moves so that the undeflected distal link comes where the deflected
+        one is (the joint unloads where the link already is) or, where the wrist
+        cannot turn so, only shifts it by the tip's deflection (at the contact,
+        farther from the object than the deflected link). None when neither
+        plans with the rigid bodies kept clear, or the probe followed the finger
+        ``comply_limit`` times already.
+        """
+        if self._complied >= self.options.comply_limit or self.probe_frame is None:
+            return None
+        kin = self.ctx.kinematics
+        T_def = kin.link_poses(q, obs.finger_angles)[FingerSpec.DISTAL]
+        T_now = distal_pose(kin, q)
+        tip = np.array([0.0, 0.0, self._tip_offset, 1.0])  # in the shape frame
+        T_shift = shifted(T_now, (T_def @ tip - T_now @ tip)[:3])
+        for T in (T_def, T_shift):
+            plan = self._plan_lines(q, [T, self.probe_frame[0]], [False, False])
+            if plan is not None:
+                self._complied += 1
+                self.complies += 1
+                plan[0].kind, plan[1].kind = "comply", "retreat"
+                self._plan = plan[1:]
+                return self._send(plan[0])
+        return None
+
     def _send(self, seg: Segment) -> JointPath:
+        self._defl_min = self._defl_now
         if seg.guarded:
             self._defl0 = self._defl_now
         self._current = seg
@@ -420,6 +381,11 @@ class ProbeExecutor:
         self._emptied += tick.update.emptied
         seg = self._current
         q = np.asarray(tick.obs.q_arm, dtype=np.float64)
+        self._defl_min = min(self._defl_min, defl)
+        if (seg is not None and not seg.guarded and seg.kind != "comply" and tick.in_contact
+                and defl > self._defl_min + self.options.strain
+                and (path := self._comply(q, tick.obs)) is not None):
+            return path  # caught on the object: pressing on would bend the joint to its stop
         if seg is not None and seg.kind == "sweep" and not tick.in_contact and (
                 defl > self._defl0 + self.options.touch):
             # a sweep stops at the first touch: pressing on would only risk the finger

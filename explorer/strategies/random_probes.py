@@ -25,7 +25,7 @@ import numpy as np
 
 from explorer.runtime.strategy import Strategy, StrategyContext, Tick
 from explorer.strategies.layouts import FACES, start_probes
-from explorer.strategies.probes import ProbeOptions
+from explorer.strategies.probe_options import ProbeOptions
 from explorer.strategies.sites import Z_AXIS, Segment, Site, Variant
 from explorer.sweeping.sweeper import Sweeper
 from sim.control import JointPath

@@ -38,7 +38,7 @@ from explorer.strategies.layouts import (
     probe_variants,
     start_probes,
 )
-from explorer.strategies.probes import ProbeOptions
+from explorer.strategies.probe_options import ProbeOptions
 from explorer.sweeping.sweeper import Sweeper
 from sim.control import JointPath
 from sim.observation import Observation
@@ -48,7 +48,7 @@ from sim.observation import Observation
 class ScriptedOptions(ProbeOptions, FaceLayoutOptions):
     """Options of ``scripted``: how probes move and where the sites go.
 
-    See :class:`~explorer.strategies.probes.ProbeOptions` and
+    See :class:`~explorer.strategies.probe_options.ProbeOptions` and
     :class:`~explorer.strategies.layouts.FaceLayoutOptions` for each field.
     """
 

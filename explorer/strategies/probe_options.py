@@ -1,0 +1,89 @@
+"""Options of the guarded-probe executor (:mod:`explorer.strategies.probes`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from explorer.runtime.options import Options
+
+
+@dataclass(frozen=True)
+class ProbeOptions(Options):
+    """How probes move (the executor's options).
+
+    Attributes:
+        tilt: angle [rad] of the finger axis from straight down at side sites
+            (tip towards the object).
+        top_tilt: angle [rad] of the finger axis from straight down at top
+            sites; above ``atan(friction)`` (0.46 rad for 0.5) the tip slides
+            on the face instead of jamming, and the normal force has a long
+            lever about the compliant joint.
+        roll: extra tilt [rad] of the rolled probes, both ways.
+        side: offset [m] of the side-sweep probes along the roll axis, both ways.
+        psi: turn [rad] of the distal link about its own axis.
+        standoff: distance [m] outside the target volume where approaches start.
+        depth: how far [m] into the target volume an approach may run (less where
+            the rigid bodies would leave the space they may use).
+        clearance: distance [m] the arm and proximal link keep from the
+            target volume and from the table.
+        empty_clearance: distance [m] the arm and proximal link keep from the
+            voxels of the target volume that are not Empty, where they enter it.
+        tip_height: lowest height [m] of the distal link's corners above the table.
+        approach_step: waypoint spacing [m] of guarded approaches.
+        transfer_step: waypoint spacing [m] of transfers.
+        clear_step: waypoint spacing [m] of clearing lines (they run in free
+            space, mostly: the arm stops at each waypoint).
+        approach_velocity: joint speed limit [rad/s] of approaches (default:
+            half the context's limit).
+        max_velocity: joint speed limit [rad/s] of transfers (default: the context's).
+        max_acceleration: joint acceleration limit [rad/s^2] of every path.
+        sweep: after a contact the deflected link is backed off ``backoff`` [m]
+            along the approach and each face of it (with ``trailing``, the faces
+            that trailed too) is swept by a short guarded move tangential to the
+            surface, so that the face sinks this far [m] into where its shell was
+            (the contact set's free voxels); 0 disables the sweeps.
+        backoff: see ``sweep`` [m].
+        trailing: sweep the trailing faces too (see ``sweep``).
+        touch: deflection [rad] read as the first touch (well under the
+            detector's threshold, above the sensor noise).
+        strain: growth [rad] of the deflection, over its least since an unguarded
+            move (a back-off, a transfer) began, at which that move stops while
+            a contact is detected: the finger has caught on the object, and
+            going on would press it onto its joint limit. The arm then follows
+            the finger (moves so that the undeflected distal link comes where the
+            deflected one is, unloading the joint) and goes back to the probe's
+            start from there.
+        comply_limit: how many times one probe may follow the finger so.
+    """
+
+    tilt: float = 0.5
+    top_tilt: float = 0.9
+    roll: float = 0.25
+    side: float = 0.004
+    psi: float = 0.0
+    standoff: float = 0.012
+    depth: float = 0.08
+    clearance: float = 0.01
+    empty_clearance: float = 0.004
+    tip_height: float = 0.004
+    approach_step: float = 0.004
+    transfer_step: float = 0.03
+    clear_step: float = 0.012
+    approach_velocity: float | None = None
+    max_velocity: float | None = None
+    max_acceleration: float = 2.0
+    sweep: float = 0.004
+    backoff: float = 0.001
+    trailing: bool = True
+    touch: float = 0.06
+    strain: float = 0.05
+    comply_limit: int = 4
+
+    def validate(self) -> None:  # noqa: D102
+        self.require_finite("tilt", "top_tilt", "roll", "psi")
+        self.require_at_least(0.0, "side", "standoff", "depth", "clearance", "tip_height",
+                              "sweep", "backoff", "touch", "empty_clearance",
+                              "comply_limit")
+        self.require_positive("strain")
+        self.require_positive("approach_step", "transfer_step", "clear_step", "max_acceleration")
+        self.require_positive("approach_velocity", "max_velocity", optional=True)

@@ -1,0 +1,130 @@
+"""The guarded-probe executor without a simulator: scripted ticks, real kinematics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from explorer.runtime.strategy import StrategyContext, Tick
+from explorer.strategies.motions import distal_pose
+from explorer.strategies.probe_options import ProbeOptions
+from explorer.strategies.probes import ProbeExecutor
+from explorer.strategies.sites import Site, Variant
+from explorer.sweeping.sweeper import UpdateResult
+from robots.finger import FingerSpec, deflection_angle
+from robots.kinematics import READY_Q, FingerArmKinematics
+from sim.control import JointPath
+from sim.observation import Observation
+
+QUIET = UpdateResult(0, None, (), ())
+
+
+@pytest.fixture(scope="module")
+def kin() -> FingerArmKinematics:
+    return FingerArmKinematics(FingerSpec())
+
+
+def _start(kin: FingerArmKinematics) -> tuple[ProbeExecutor, list, np.ndarray]:
+    """An executor with a probe planned onto the top of a target in front; its segments."""
+    q0 = np.array(READY_Q)
+    lo, hi = np.array([0.44, -0.05, 0.0]), np.array([0.56, 0.05, 0.11])
+    ctx = StrategyContext(kinematics=kin, finger=kin.spec, target_lo=lo, target_hi=hi,
+                          q_lower=kin.lower, q_upper=kin.upper, time_step=1 / 240,
+                          max_joint_velocity=0.3, rng=np.random.default_rng(0))
+    ex = ProbeExecutor(ProbeOptions(sweep=0.0))
+    ex.reset(ctx, Observation(0.0, q0, np.zeros(2)), lo, hi)
+    site = Site(p=np.array([0.5, 0.0, hi[2]]), d=np.array([0.0, 0.0, -1.0]), top=True)
+    plan = ex.plan_probe(site, Variant(0.0, 0.0))
+    assert plan is not None and plan[-1].kind == "approach"
+    return ex, plan, q0
+
+
+def _tick(t: float, q: np.ndarray, angles: tuple[float, float], contact: bool,
+          done: bool = False) -> Tick:
+    return Tick(Observation(t, np.asarray(q, float), np.asarray(angles, float)), contact, QUIET,
+                done)
+
+
+def _to_contact(ex: ProbeExecutor, plan: list, q0: np.ndarray, angles: tuple[float, float]
+                ) -> tuple[np.ndarray, JointPath]:
+    """Run the transfer, then touch a third of the way along the approach; the back-off."""
+    plans = [list(plan)]
+    first = ex.next_command(_tick(0.0, q0, (0.0, 0.0), False, done=True),
+                            lambda: plans.pop() if plans else None)
+    assert isinstance(first, JointPath)
+    for _ in range(len(plan) - 1):  # the rest of the transfer, then the approach
+        assert ex.next_command(_tick(0.1, q0, (0.0, 0.0), False, done=True), lambda: None)
+    approach = plan[-1].waypoints
+    q = approach[len(approach) // 3]
+    back = ex.next_command(_tick(0.2, q, angles, True), lambda: None)
+    assert isinstance(back, JointPath)
+    return q, back
+
+
+def _caught(ex: ProbeExecutor, plan: list, q0: np.ndarray, axis: int
+            ) -> tuple[np.ndarray, np.ndarray, JointPath]:
+    """Touch with the finger bent about ``axis``; backing off, the bend eases, then grows."""
+    def bent(a: float) -> tuple[float, float]:
+        return (a, 0.0) if axis == 0 else (0.0, a)
+
+    q, _ = _to_contact(ex, plan, q0, bent(0.26))  # 15 deg, loaded, at the contact
+    assert ex.next_command(_tick(0.21, q, bent(0.25), True), lambda: None) is None
+    assert ex.next_command(_tick(0.22, q, bent(0.28), True), lambda: None) is None
+    caught = np.array(bent(0.31))  # grown past the least by more than strain (0.05)
+    path = ex.next_command(_tick(0.23, q, tuple(caught), True), lambda: None)
+    assert isinstance(path, JointPath)
+    assert ex.complies == 1
+    return q, caught, path
+
+
+def test_a_back_off_that_bends_the_finger_further_follows_the_finger(kin) -> None:
+    ex, plan, q0 = _start(kin)
+    q, caught, path = _caught(ex, plan, q0, axis=1)
+    # the comply move ends where the undeflected distal link lies on the deflected one
+    T_def = kin.link_poses(q, caught)[FingerSpec.DISTAL]
+    T_end = distal_pose(kin, path.waypoints[-1])
+    assert np.allclose(T_end[:3, 3], T_def[:3, 3], atol=1e-4)
+    assert np.allclose(T_end[:3, :3], T_def[:3, :3], atol=1e-3)
+    # then back to the probe's start
+    assert ex.next_command(_tick(0.3, path.waypoints[-1], (0.0, 0.0), False, done=True),
+                           lambda: None) is not None
+    assert np.allclose(distal_pose(kin, ex.q_ref), ex.probe_frame[0], atol=1e-4)
+
+
+def test_where_the_arm_may_not_turn_so_it_shifts_the_finger_by_the_tips_deflection(kin) -> None:
+    # bent about x, turning the finger onto the deflected link would bring the
+    # proximal link within its clearance of the target (no voxel is Empty here)
+    ex, plan, q0 = _start(kin)
+    q, caught, path = _caught(ex, plan, q0, axis=0)
+    T_now, T_end = distal_pose(kin, q), distal_pose(kin, path.waypoints[-1])
+    T_def = kin.link_poses(q, caught)[FingerSpec.DISTAL]
+    tip = np.array([0.0, 0.0, kin.spec.tip_distance - kin.spec.distal_pose[2, 3], 1.0])
+    assert np.allclose(T_end[:3, :3], T_now[:3, :3], atol=1e-3)
+    assert np.allclose(T_end @ tip, T_def @ tip, atol=1e-4)
+    assert np.linalg.norm((T_def @ tip - T_now @ tip)[:3]) > 0.01
+
+
+@pytest.mark.parametrize(("angles", "contact"), [
+    ((0.30, 0.0), False),  # grown as much, but the detector sees no contact
+    ((0.29, 0.0), True),  # in contact, grown less than strain
+])
+def test_a_back_off_goes_on_when_the_finger_is_not_caught(kin, angles, contact) -> None:
+    ex, plan, q0 = _start(kin)
+    q, _ = _to_contact(ex, plan, q0, (0.25, 0.0))
+    assert deflection_angle(angles) > deflection_angle((0.25, 0.0))
+    assert ex.next_command(_tick(0.21, q, angles, contact), lambda: None) is None
+    assert ex.complies == 0
+
+
+@pytest.mark.parametrize("limit", [1, 2])
+def test_following_the_finger_stops_at_comply_limit(kin, limit) -> None:
+    ex, plan, q0 = _start(kin)
+    q, _ = _to_contact(ex, plan, q0, (0.0, 0.26))
+    ex.options = ProbeOptions(sweep=0.0, comply_limit=limit)
+    assert isinstance(ex.next_command(_tick(0.21, q, (0.0, 0.32), True), lambda: None), JointPath)
+    # the retreat after the comply catches again: followed again only under the limit
+    q1 = ex.q_ref
+    assert ex.next_command(_tick(0.3, q1, (0.0, 0.0), False, done=True), lambda: None)
+    again = ex.next_command(_tick(0.31, q1, (0.0, 0.06), True), lambda: None)
+    assert (again is not None) == (limit > 1)
+    assert ex.complies == min(limit, 2)
