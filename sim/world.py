@@ -33,16 +33,13 @@ from sim.objects import PlacedObject, check_clear_of, create_object
 from sim.observation import Observation
 
 #: Observed bound [m] on how far the distal link penetrates an object at the default
-#: settings (800 solver iterations, contact ERP 0.8; ``explorer bench sinking``), while
-#: the deflection is within the joint limits: a press that bends the joint 0.06 mm, a
-#: push tilted 0.35 rad 0 mm when the deflection reaches 8 or 15 deg (0.52 mm before, as
-#: the tip, jammed by friction, slips), an axial push that
-#: the joint cannot sense 0.06-0.08 mm with the arm stalled; 60 s episodes of the shipped
-#: strategies up to 0.43 mm, in single-step impacts of the deflected tip on a top face.
-#: With pybullet's 50 iterations the tilted push sank up to 7.7 mm and an axial one
-#: 0.86 mm. Past the limits the arm pushes the finger rigidly (recorded as an
-#: END_STOP_LINK rigid collision) and penetration can be deeper. The sweeper's margin
-#: must cover this tolerance.
+#: settings (800 solver iterations, contact ERP 0.8, 4 sub-steps; ``explorer bench
+#: sinking``) while the deflection is within the joint limits: slow presses and pushes
+#: 0-0.08 mm (0.52 mm as a tip jammed by friction slips); without sub-steps, 120 s
+#: episodes of the shipped strategies up to 0.9 mm, in single-step impacts on edges.
+#: With pybullet's 50 iterations the tilted push sank up to 7.7 mm. Past the limits the
+#: arm pushes the finger rigidly (an END_STOP_LINK rigid collision) and penetration can
+#: be deeper. The sweeper's margin must cover this tolerance.
 CONTACT_PENETRATION_TOLERANCE = 0.6e-3
 TABLE_NAME = "table"
 #: Half extents [m] of the table slab; its top face is the plane z = 0.
@@ -102,7 +99,9 @@ class WorldOptions:
             residual is small, so iterations cost little out of hard contacts.
         contact_erp: share [-] of a contact's penetration the solver corrects per
             step (``contactERP``, in (0, 1]; None: pybullet's default, which is lower).
-        sub_steps: pybullet sub-steps per time step (``numSubSteps``; 0: none).
+        sub_steps: pybullet sub-steps per time step (``numSubSteps``; 0: none). With
+            none, a link meeting an edge at approach speed sank 0.5-0.9 mm into it in
+            one step; with 4, under 0.15 mm (``finger_penetration_max_mm``).
         contact_stiffness: contact stiffness [N/m] of the finger links, the objects
             and the table (``changeDynamics``); None keeps pybullet's rigid contacts
             (penetration corrected by ERP). Set with ``contact_damping``.
@@ -125,7 +124,7 @@ class WorldOptions:
     velocity_gain: float = 1.0
     solver_iterations: int = 800
     contact_erp: float | None = 0.8
-    sub_steps: int = 0
+    sub_steps: int = 4
     contact_stiffness: float | None = None
     contact_damping: float | None = None
     arm_effort_scale: float = 1.0
