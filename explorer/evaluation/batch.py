@@ -4,7 +4,8 @@ The grid file (TOML)::
 
     budget = 30.0            # simulated seconds per episode
     resolution = 0.001       # [m]
-    objects = ["box", "cylinder:0.025,0.08", "l_block"]   # --object forms
+    objects = ["box", "cylinder:0.025,0.08", "l_block"]   # --object forms; "gen:test":
+                                                          # the 20 generated test objects
     strategies = ["scripted", "random"]
     costs = [""]             # cost specs for planning strategies ("" = none)
     seeds = [0, 1, 2]
@@ -106,10 +107,10 @@ def load_grid(path: str | Path) -> list[Task]:
     resolution = float(doc.get("resolution", 0.001))
     if not budget > 0 or not resolution > 0:
         raise InvalidInputError(f"grid file {p}: budget and resolution must be positive")
-    from explorer.runtime.config import parse_object
+    from explorer.runtime.config import expand_objects, parse_object
     from sim.noise import NOISE_PRESETS
 
-    objects = strings("objects", ["box"])
+    objects = expand_objects(strings("objects", ["box"]))
     for o in objects:
         parse_object(o)  # a bad object is a bad grid, found before anything runs
     noise = strings("noise", ["none"])
@@ -118,7 +119,7 @@ def load_grid(path: str | Path) -> list[Task]:
     return [
         Task(o, s, c, int(seed), n, budget, resolution)
         for o, s, c, seed, n in product(
-            strings("objects", ["box"]),
+            objects,
             strings("strategies", ["scripted"]),
             strings("costs", [""]),
             seeds,

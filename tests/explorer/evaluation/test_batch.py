@@ -30,6 +30,14 @@ def test_grid_is_the_product_of_its_lists(tmp_path):
     assert tasks[0] == Task("box", "random", "", 0, "none", 2.0, 0.001)
 
 
+def test_gen_test_in_a_grid_is_the_fixed_test_set(tmp_path):
+    from sim.generated import TEST_SET
+
+    tasks = load_grid(_grid(tmp_path, 'objects = ["box", "gen:test"]\nstrategies = ["random"]\n'))
+    assert [t.object for t in tasks] == ["box", *(f"gen:{f}:{s}" for f, s in TEST_SET)]
+    assert len(TEST_SET) == 20
+
+
 @pytest.mark.parametrize(
     "text, match",
     [
