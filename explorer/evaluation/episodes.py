@@ -31,6 +31,8 @@ from explorer.runtime.strategy import Strategy
 from explorer.strategies import make_strategy
 from explorer.sweeping.sweeper import Sweeper
 
+#: How many rigid collisions ``episode.json``'s ``rigid_collision_events`` lists, at most.
+RIGID_EVENTS = 20
 #: The file beside ``episode.json`` that holds the true object (world frame [m]).
 OBJECT_MESH = "object.obj"
 
@@ -155,6 +157,11 @@ def ground_truth_metrics(rt: EpisodeRuntime) -> dict[str, Any]:
                     "map_nodes": rt.map.node_count(), "map_bytes": rt.map.nbytes})
     out.update(rt.sweeper.stats())
     out["rigid_collisions"] = rt.world.rigid_collision_count
+    # which link met what, when (the first RIGID_EVENTS of them): what a user debugs from
+    out["rigid_collision_events"] = [
+        {"t_s": round(c.t, 4), "link": c.link, "other": c.other, "depth_mm": 1000.0 * c.depth}
+        for c in rt.world.rigid_collisions[:RIGID_EVENTS]
+    ]
     # deepest the distal link sank into an object within its joint limits (ground
     # truth); past the sweeper's margin, its Empty voxels can be unsound
     out["finger_penetration_max_mm"] = 1000.0 * rt.world.max_sensing_penetration

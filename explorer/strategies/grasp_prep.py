@@ -255,7 +255,8 @@ class GraspPrepStrategy(Strategy[GraspPrepOptions]):
 
         ``stage`` is the stage reached (0 top, 1 faces, 2 clearing lines); the probes
         counted are those of the stages laid out so far; ``measured_box`` is the
-        box the clearing lines were laid out from.
+        box the clearing lines were laid out from; ``complies``, how often the
+        finger caught during a back-off and the arm followed it.
         """
         d = super().describe()
         if hasattr(self, "sequence"):
@@ -263,5 +264,6 @@ class GraspPrepStrategy(Strategy[GraspPrepOptions]):
             seqs = [*self._finished, self.sequence]
             d.update(stage=self._stage, probes_planned=sum(len(q.entries) for q in seqs),
                      probes_started=sum(q.started for q in seqs), complete=done,
-                     measured_box=[self._lo.tolist(), self._hi.tolist()])
+                     measured_box=[self._lo.tolist(), self._hi.tolist()],
+                     complies=self.probes.complies)
         return d

@@ -388,5 +388,12 @@ class PlannedStrategy(Strategy[PlannedOptions]):
         return all(self.probes.joint_line_ok(a, b, step) for a, b in itertools.pairwise(path))
 
     def describe(self) -> dict[str, object]:
-        """Options, the cost as parsed, and ``stats`` (how the decisions went)."""
-        return {**super().describe(), "cost": self.cost.describe(), "stats": dict(self.stats)}
+        """Options, the cost as parsed, ``stats`` (how the decisions went) and ``complies``.
+
+        ``complies``: how often the finger caught on the object during a back-off
+        and the arm followed it (``ProbeOptions.strain``).
+        """
+        d = {**super().describe(), "cost": self.cost.describe(), "stats": dict(self.stats)}
+        if hasattr(self, "probes"):
+            d["complies"] = self.probes.complies
+        return d

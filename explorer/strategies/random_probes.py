@@ -123,8 +123,13 @@ class RandomProbesStrategy(Strategy[RandomProbesOptions]):
         return self.probes.next_command(tick, self._next, sweeper)
 
     def describe(self) -> dict[str, object]:
-        """Options, and how many random probes were drawn and planned."""
+        """Options, how many random probes were drawn and planned, and ``complies``.
+
+        ``complies``: how often the finger caught on the object during a back-off
+        and the arm followed it (``ProbeOptions.strain``).
+        """
         d = super().describe()
         if hasattr(self, "probes"):
-            d.update(probes_drawn=self.drawn, probes_planned=self.planned)
+            d.update(probes_drawn=self.drawn, probes_planned=self.planned,
+                     complies=self.probes.complies)
         return d

@@ -79,3 +79,10 @@ class ScriptedStrategy(Strategy[ScriptedOptions]):
     def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | None:  # noqa: D102
         return self.probes.next_command(tick, lambda: self.sequence.next_probe(self.probes),
                                         sweeper)
+
+    def describe(self) -> dict[str, object]:
+        """Options, and how often the finger caught and was followed (``complies``)."""
+        d = super().describe()
+        if hasattr(self, "probes"):
+            d.update(complies=self.probes.complies)
+        return d

@@ -10,8 +10,13 @@ from explorer.evaluation.episodes import run_episode, write_episode
 from explorer.evaluation.metrics import SOLID_METRICS
 from explorer.evaluation.solids import Solid, placed_solid, world_mesh
 from explorer.runtime.config import EpisodeConfig, parse_object
+from explorer.runtime.strategy import Strategy
+from explorer.strategies import make_strategy
+from robots.kinematics import READY_Q
 from robots.poses import make_pose, rotation_about
 from robots.shapes import Cylinder, Sphere
+from sim.control import JointPath
+from sim.world import END_STOP_LINK
 from tests.object_files import CUBE_URDF
 
 
@@ -59,3 +64,32 @@ def test_a_urdf_object_has_no_mesh_and_null_solid_metrics(tmp_path):
         assert doc["metrics"][key] is None, key
     # what needs no ground truth is still counted
     assert doc["metrics"]["contact_voxels"] >= 0 and doc["metrics"]["map_nodes"] >= 1
+
+
+class _TurnIntoTheBox(Strategy):
+    """Turn joint 1 by 1 rad: the finger sweeps through a tall box there (rigid collisions)."""
+
+    name = "turn_into_the_box"
+    options_class = type(make_strategy("random").options)
+
+    def reset(self, ctx, obs):
+        self.sent = False
+
+    def next_command(self, tick, sweeper):
+        if self.sent:
+            return None
+        self.sent = True
+        return JointPath(np.array(READY_Q) + np.array([1.0, 0, 0, 0, 0, 0, 0]), max_velocity=0.3)
+
+
+def test_episode_json_names_each_rigid_collision(tmp_path):
+    box = {"kind": "box", "size": [0.1, 0.1, 0.58],
+           "position": [0.3 * np.cos(0.8), 0.3 * np.sin(0.8)]}
+    result = run_episode(EpisodeConfig(object=box, budget=5.0), strategy=_TurnIntoTheBox())
+    doc = json.loads(write_episode(result, tmp_path)["episode"].read_text())
+    events = doc["metrics"]["rigid_collision_events"]
+    assert doc["metrics"]["rigid_collisions"] == len(events) >= 1
+    rigid = {"finger_proximal", END_STOP_LINK} | {f"panda_link{i}" for i in range(9)}
+    assert all(e["other"] == "box" and e["link"] in rigid and e["depth_mm"] >= 0
+               and 0.0 < e["t_s"] <= 5.0 for e in events)
+    assert [e["t_s"] for e in events] == sorted(e["t_s"] for e in events)
