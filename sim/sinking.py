@@ -201,7 +201,9 @@ def measure_sinking(
 #: The settings :func:`run_sinking_benchmark` compares: name -> :class:`WorldOptions` fields.
 #: ``pybullet_default`` is the world before solver settings were chosen (50 iterations,
 #: pybullet's contact ERP); the default world is ``default``.
-SETTINGS: tuple[tuple[str, dict[str, Any]], ...] = (
+#: One step per time step (no sub-steps) unless a row says otherwise.
+_FIXED: dict[str, Any] = {"sub_steps": 0}
+_LEGACY: tuple[tuple[str, dict[str, Any]], ...] = (
     ("pybullet_default", {"solver_iterations": 50, "contact_erp": None}),
     ("iterations_100", {"solver_iterations": 100, "contact_erp": None}),
     ("iterations_200", {"solver_iterations": 200, "contact_erp": None}),
@@ -248,12 +250,16 @@ SETTINGS: tuple[tuple[str, dict[str, Any]], ...] = (
     ("contact_erp_0.8", {"solver_iterations": 50, "contact_erp": 0.8}),
     ("iterations_200_contact_erp_0.8", {"solver_iterations": 200, "contact_erp": 0.8}),
     ("iterations_400_contact_erp_0.8", {"solver_iterations": 400, "contact_erp": 0.8}),
-    ("iterations_800_contact_erp_0.8", {"solver_iterations": 800, "contact_erp": 0.8,
-                                        "sub_steps": 0}),
-    ("iterations_800_contact_erp_0.8_sub_steps_2", {"solver_iterations": 800,
-                                                    "contact_erp": 0.8, "sub_steps": 2}),
-    ("default", {}),
+    ("iterations_800_contact_erp_0.8", {"solver_iterations": 800, "contact_erp": 0.8}),
+    ("iterations_800_contact_erp_0.8_sub_steps_8", {"solver_iterations": 800,
+                                                    "contact_erp": 0.8, "sub_steps": 8}),
     ("iterations_1600_contact_erp_0.8", {"solver_iterations": 1600, "contact_erp": 0.8}),
+)
+#: The settings ``explorer bench sinking`` tries: the rows above, then the default
+#: (800 iterations, contact ERP 0.8, 4 sub-steps) and a variant.
+SETTINGS: tuple[tuple[str, dict[str, Any]], ...] = (
+    *((name, {**_FIXED, **fields}) for name, fields in _LEGACY),
+    ("default", {}),
     ("default_all_iterations", {"engine": (("solverResidualThreshold", 0.0),)}),
 )
 

@@ -256,7 +256,8 @@ class GraspPrepStrategy(Strategy[GraspPrepOptions]):
         ``stage`` is the stage reached (0 top, 1 faces, 2 clearing lines); the probes
         counted are those of the stages laid out so far; ``measured_box`` is the
         box the clearing lines were laid out from; ``complies``, how often the
-        finger caught during a back-off and the arm followed it.
+        finger caught during a back-off and the arm followed it; ``stalls``, how
+        often a guarded move stopped on the arm's tracking error.
         """
         d = super().describe()
         if hasattr(self, "sequence"):
@@ -265,5 +266,5 @@ class GraspPrepStrategy(Strategy[GraspPrepOptions]):
             d.update(stage=self._stage, probes_planned=sum(len(q.entries) for q in seqs),
                      probes_started=sum(q.started for q in seqs), complete=done,
                      measured_box=[self._lo.tolist(), self._hi.tolist()],
-                     complies=self.probes.complies)
+                     complies=self.probes.complies, stalls=self.probes.stalls)
         return d

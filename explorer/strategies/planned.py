@@ -391,9 +391,10 @@ class PlannedStrategy(Strategy[PlannedOptions]):
         """Options, the cost as parsed, ``stats`` (how the decisions went) and ``complies``.
 
         ``complies``: how often the finger caught on the object during a back-off
-        and the arm followed it (``ProbeOptions.strain``).
+        and the arm followed it (``ProbeOptions.strain``); ``stalls``, how often a
+        guarded move stopped on the arm's tracking error (``ProbeOptions.stall``).
         """
         d = {**super().describe(), "cost": self.cost.describe(), "stats": dict(self.stats)}
         if hasattr(self, "probes"):
-            d["complies"] = self.probes.complies
+            d.update(complies=self.probes.complies, stalls=self.probes.stalls)
         return d

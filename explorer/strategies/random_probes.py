@@ -126,10 +126,11 @@ class RandomProbesStrategy(Strategy[RandomProbesOptions]):
         """Options, how many random probes were drawn and planned, and ``complies``.
 
         ``complies``: how often the finger caught on the object during a back-off
-        and the arm followed it (``ProbeOptions.strain``).
+        and the arm followed it (``ProbeOptions.strain``); ``stalls``, how often a
+        guarded move stopped on the arm's tracking error (``ProbeOptions.stall``).
         """
         d = super().describe()
         if hasattr(self, "probes"):
             d.update(probes_drawn=self.drawn, probes_planned=self.planned,
-                     complies=self.probes.complies)
+                     complies=self.probes.complies, stalls=self.probes.stalls)
         return d

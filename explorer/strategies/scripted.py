@@ -81,8 +81,11 @@ class ScriptedStrategy(Strategy[ScriptedOptions]):
                                         sweeper)
 
     def describe(self) -> dict[str, object]:
-        """Options, and how often the finger caught and was followed (``complies``)."""
+        """Options, and how often the finger caught and was followed (``complies``).
+
+        ``stalls``: how often a guarded move stopped on the arm's tracking error.
+        """
         d = super().describe()
         if hasattr(self, "probes"):
-            d.update(complies=self.probes.complies)
+            d.update(complies=self.probes.complies, stalls=self.probes.stalls)
         return d

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from robots.finger import FingerSpec, deflection_angle
+from robots.kinematics import READY_Q
 from sim.control import JointPath
 from sim.exceptions import CommandError, OptionsError
 from sim.noise import NoiseModel, worst_case_link_error
@@ -12,7 +13,6 @@ from sim.sinking import measure_sinking
 from sim.world import (
     CONTACT_PENETRATION_TOLERANCE,
     END_STOP_LINK,
-    READY_Q,
     World,
     WorldOptions,
 )

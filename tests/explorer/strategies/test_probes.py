@@ -13,7 +13,7 @@ from explorer.strategies.sites import Site, Variant
 from explorer.sweeping.sweeper import UpdateResult
 from robots.finger import FingerSpec, deflection_angle
 from robots.kinematics import READY_Q, FingerArmKinematics
-from sim.control import JointPath
+from sim.control import JointPath, PathFollower
 from sim.observation import Observation
 
 QUIET = UpdateResult(0, None, (), ())
@@ -128,3 +128,51 @@ def test_following_the_finger_stops_at_comply_limit(kin, limit) -> None:
     again = ex.next_command(_tick(0.31, q1, (0.0, 0.06), True), lambda: None)
     assert (again is not None) == (limit > 1)
     assert ex.complies == min(limit, 2)
+
+
+def _approach_started(kin) -> tuple[ProbeExecutor, float, PathFollower]:
+    """An executor whose guarded approach was just sent, run by an arm that tracks exactly.
+
+    Returns the executor, the time [s] and a mirror of the arm's reference.
+    """
+    ex, plan, q0 = _start(kin)
+    plans = [list(plan)]
+    ref = PathFollower(q0)
+    t = 0.0
+    while ex._current is None or ex._current.kind != "approach":
+        t += 1 / 240
+        q, _ = ref.reference(t - 1 / 240)
+        path = ex.next_command(_tick(t, q, (0.0, 0.0), False, done=ref.done(t - 1 / 240)),
+                               lambda: plans.pop() if plans else None)
+        if path is not None:
+            ref.set_path(path, t, kin.lower, kin.upper)
+        assert t < 30.0
+    return ex, t, ref
+
+
+def test_an_approach_the_arm_cannot_follow_stops_as_on_a_contact(kin) -> None:
+    ex, t, ref = _approach_started(kin)
+    q_blocked, _ = ref.reference(t)
+    out, ticks = None, 0
+    while ticks < 240:  # the arm stays where the approach began: blocked
+        t, ticks = t + 1 / 240, ticks + 1
+        out = ex.next_command(_tick(t, q_blocked, (0.0, 0.0), False), lambda: None)
+        if out is not None:
+            break
+    assert isinstance(out, JointPath) and ex.stalls == 1 and ex.touched
+    assert 1 < ticks < 120  # the tip lagged 3 mm within half a second, not at once
+
+
+def test_an_approach_the_arm_follows_runs_to_its_end(kin) -> None:
+    ex, t, ref = _approach_started(kin)
+    for _ in range(2400):
+        t += 1 / 240
+        q, _ = ref.reference(t - 1 / 240)  # tracking one step behind
+        done = ref.done(t - 1 / 240)
+        out = ex.next_command(_tick(t, q, (0.0, 0.0), False, done), lambda: None)
+        if done:
+            break
+        assert out is None
+    else:
+        pytest.fail("the approach never ended")
+    assert ex.stalls == 0 and not ex.touched
