@@ -44,6 +44,23 @@ KINDS = ("box", "cylinder", "sphere", "l_block", "u_channel", "generated", "mesh
 TABLE_TOLERANCE = 1e-6
 
 
+#: How far [m] pybullet's collision surface of a mesh object lies outside the mesh: a
+#: convex hull and a concave triangle mesh alike carry a 1 mm collision margin (a box
+#: resting on a meshed cube sits 1.0 mm higher than on a primitive box; the primitives'
+#: margins lie inside them). A finger link that pybullet reports 0.48 mm deep in a
+#: mesh object lies 0.52 mm outside the true mesh (measured on gen:extrusion:100).
+MESH_COLLISION_MARGIN = 0.001
+
+
+def collision_margin(obj: PlacedObject) -> float:
+    """How far [m] ``obj``'s collision surface lies outside its true solid.
+
+    :data:`MESH_COLLISION_MARGIN` for a mesh, 0 for a primitive and for a URDF (whose
+    links are not looked into: its depths are reported as pybullet gives them).
+    """
+    return MESH_COLLISION_MARGIN if isinstance(obj.shape, Mesh) else 0.0
+
+
 @dataclass(frozen=True, eq=False)
 class PlacedObject:
     """An object in the world (ground truth: for metrics and tests, never the agent).

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 from robots.urdf import ARM_JOINTS, KNUCKLE_LINK, panda_finger_urdf
 from sim.control import JointPath, PathFollower
 from sim.noise import UniformStream
-from sim.objects import PlacedObject, check_clear_of, create_object
+from sim.objects import PlacedObject, check_clear_of, collision_margin, create_object
 from sim.observation import Observation
 from sim.world_options import WorldOptions
 
@@ -81,6 +81,13 @@ class World:
 
     Raises:
         ObjectSpecError, ObjectPlacementError: an object cannot be built or placed.
+
+    Attributes:
+        rigid_collisions: ground truth, since reset: each rigid link's first touch.
+        max_sensing_penetration: ground truth, since reset: the deepest [m] the
+            sensing links reached into an object's true solid within the joint
+            limits (pybullet's depth less the mesh collision margin, see
+            :func:`~sim.objects.collision_margin`).
 
     """
 
@@ -160,6 +167,8 @@ class World:
             check_clear_of(obj, self.robot, cid)
             self.objects.append(obj)
         self._names = {self.table: TABLE_NAME, **{o.body: o.name for o in self.objects}}
+        # depths are measured from the true surfaces, not pybullet's inflated mesh ones
+        self._inflation = {o.body: collision_margin(o) for o in self.objects}
         bodies = [(self.table, -1), *((o.body, -1) for o in self.objects),
                   *((self.robot, link) for link in self.link_names)]
         if opts.contact_stiffness is not None:
@@ -304,7 +313,7 @@ class World:
         (ax, ay), lo, hi = self._fq, self._finger_lo, self._finger_hi
         at_stop = not (lo[0] <= ax <= hi[0] and lo[1] <= ay <= hi[1])
         for p in points:
-            other, link, depth = p[2], p[3], -p[8]
+            other, link, depth = p[2], p[3], -p[8] - self._inflation.get(p[2], 0.0)
             if other not in self._names:
                 continue
             if link in self._sensing:
@@ -324,11 +333,17 @@ class World:
         self._active = active
 
     def sensing_contacts(self) -> list[tuple[str, NDArray[np.float64], float]]:
-        """Ground truth contacts of the distal link: ``(other, world point [m], depth [m])``."""
+        """Ground truth contacts of the distal link: ``(other, world point [m], depth [m])``.
+
+        ``depth`` is how far the link reaches into the object's true solid (pybullet's
+        depth less :func:`~sim.objects.collision_margin`): negative when it touches
+        only the margin of a mesh.
+        """
         out = []
         for p in pb.getContactPoints(bodyA=self.robot, physicsClientId=self._cid):
             if p[3] in self._sensing and p[2] in self._names:
-                out.append((self._names[p[2]], np.array(p[5]), -p[8]))
+                out.append((self._names[p[2]], np.array(p[5]),
+                            -p[8] - self._inflation.get(p[2], 0.0)))
         return out
 
     def object_poses(self) -> list[NDArray[np.float64]]:

@@ -139,3 +139,39 @@ def test_objects_in_the_arms_start_pose_are_rejected(kin):
     spec = {"kind": "box", "size": [0.05, 0.05, 1.0], "position": [tip[0], tip[1]]}
     with pytest.raises(ObjectPlacementError, match="intersects the arm's start pose"):
         World([spec])
+
+
+@pytest.mark.parametrize("form", ["hull", "triangles"])
+def test_a_mesh_collides_a_margin_outside_itself_and_depths_say_so(form):
+    """A small box resting on a meshed cube sits MESH_COLLISION_MARGIN higher than on a box."""
+    import trimesh
+
+    from sim.objects import MESH_COLLISION_MARGIN
+
+    cid = pb.connect(pb.DIRECT)
+    try:
+        rest = {}
+        for kind in ("primitive", form):
+            pb.resetSimulation(physicsClientId=cid)
+            if kind == "primitive":
+                col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.05] * 3,
+                                              physicsClientId=cid)
+            else:
+                tm = trimesh.creation.box([0.1, 0.1, 0.1])
+                extra = {} if form == "hull" else {
+                    "indices": tm.faces.reshape(-1).tolist(),
+                    "flags": pb.GEOM_FORCE_CONCAVE_TRIMESH}
+                col = pb.createCollisionShape(pb.GEOM_MESH, vertices=tm.vertices.tolist(),
+                                              physicsClientId=cid, **extra)
+            pb.createMultiBody(0, col, basePosition=[0, 0, 0.05], physicsClientId=cid)
+            small = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.01] * 3,
+                                            physicsClientId=cid)
+            body = pb.createMultiBody(0.1, small, basePosition=[0, 0, 0.13], physicsClientId=cid)
+            pb.setGravity(0, 0, -9.81, physicsClientId=cid)
+            for _ in range(480):
+                pb.stepSimulation(physicsClientId=cid)
+            rest[kind] = pb.getBasePositionAndOrientation(body, physicsClientId=cid)[0][2]
+        assert abs(rest["primitive"] - 0.11) < 5e-5  # the primitive's margin is inside it
+        assert abs(rest[form] - rest["primitive"] - MESH_COLLISION_MARGIN) < 5e-5
+    finally:
+        pb.disconnect(cid)

@@ -2,13 +2,16 @@ import dataclasses
 import math
 
 import numpy as np
+import pybullet as pb
 import pytest
+import trimesh
 
 from robots.finger import FingerSpec, deflection_angle
 from robots.kinematics import READY_Q
 from sim.control import JointPath
 from sim.exceptions import CommandError, OptionsError
 from sim.noise import NoiseModel, worst_case_link_error
+from sim.objects import MESH_COLLISION_MARGIN
 from sim.sinking import measure_sinking
 from sim.world import (
     CONTACT_PENETRATION_TOLERANCE,
@@ -48,6 +51,26 @@ def _press(world, kin, depth):
     for _ in range(60):
         obs = world.step()
     return q1, deflection_angle(obs.finger_angles)
+
+
+@pytest.mark.parametrize("form", ["box", "mesh"])
+def test_depths_are_into_the_true_solid_not_pybullets_mesh_margin(kin, tmp_path, form):
+    spec = _side_box(kin)
+    if form == "mesh":  # the same box as a (convex) mesh file, which pybullet inflates
+        path = tmp_path / "box.stl"
+        trimesh.creation.box(extents=spec["size"]).export(path)
+        spec = {"kind": "mesh", "path": str(path), "position": spec["position"]}
+    with World([spec]) as world:
+        _press(world, kin, 0.015)
+        body = world.objects[0].body
+        raw = [-p[8] for p in pb.getContactPoints(bodyA=world.robot, bodyB=body,
+                                                  physicsClientId=world.client)
+               if world.link_names.get(p[3]) == FingerSpec.DISTAL]
+        ours = [d for _, _, d in world.sensing_contacts()]
+        assert raw and len(raw) == len(ours)
+        margin = MESH_COLLISION_MARGIN if form == "mesh" else 0.0
+        np.testing.assert_allclose(np.array(raw) - margin, ours, atol=1e-12)
+        assert world.max_sensing_penetration < 0.1e-3  # into the true box: 0.06 mm measured
 
 
 def test_pressing_into_a_box_deflects_past_the_threshold_and_the_box_stays(kin):
