@@ -12,6 +12,7 @@ import pytest
 
 from explorer.evaluation.episodes import run_episode
 from explorer.runtime.config import EpisodeConfig, parse_object
+from explorer.runtime.episode import PENETRATION_BOUND
 
 CASES = [
     ("gen:polyhedron:100", "random_probes", "none"),
@@ -31,4 +32,6 @@ def test_guarded_strategies_keep_generated_test_objects_sound(obj: str, strategy
     assert m["rigid_collisions"] == 0
     assert m["soundness_violations"] == 0
     assert m["soundness_violations_centre"] == 0
+    # the distal link stays within the sweeper's penetration allowance of the true solid
+    assert m["finger_penetration_max_mm"] <= 1000.0 * PENETRATION_BOUND
     assert m["free_coverage"] > 0.0  # it swept something
