@@ -11,26 +11,31 @@ if TYPE_CHECKING:
     from explorer.io.export import export_map
     from explorer.io.figures import plot_map
     from explorer.io.free_space import FreeSpace
-    from explorer.io.map_io import atomic_write, load_map, map_arrays, read_map_arrays, save_map
+    from explorer.io.map_io import load_map, map_arrays, read_map_arrays, save_map
+    from explorer.io.safe_write import atomic_write, check_folder, staged
 
 __all__ = [
     "FreeSpace",
     "atomic_write",
+    "check_folder",
     "export_map",
     "load_map",
     "map_arrays",
     "plot_map",
     "read_map_arrays",
     "save_map",
+    "staged",
 ]
 
 __getattr__, __dir__ = lazy_exports(__name__, {
     "FreeSpace": "explorer.io.free_space:FreeSpace",
-    "atomic_write": "explorer.io.map_io:atomic_write",
+    "atomic_write": "explorer.io.safe_write:atomic_write",
     "export_map": "explorer.io.export:export_map",
     "load_map": "explorer.io.map_io:load_map",
     "map_arrays": "explorer.io.map_io:map_arrays",
     "plot_map": "explorer.io.figures:plot_map",
     "read_map_arrays": "explorer.io.map_io:read_map_arrays",
     "save_map": "explorer.io.map_io:save_map",
+    "check_folder": "explorer.io.safe_write:check_folder",
+    "staged": "explorer.io.safe_write:staged",
 })

@@ -24,7 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from explorer.exceptions import InvalidInputError, TargetVolumeError
-from explorer.io.map_io import STATUS_CODES, atomic_write, load_map
+from explorer.io.map_io import STATUS_CODES, load_map
+from explorer.io.safe_write import atomic_write, check_destination, check_folder
 from explorer.map.voxel_map import State, VoxelMap
 from explorer.sweeping.contact_sets import ContactSet, SetStatus
 
@@ -197,9 +198,11 @@ def export_map(map_path: str | Path, fmt: str, out: str | Path | None = None) ->
     """
     if fmt not in FORMATS:
         raise InvalidInputError(f"unknown export format {fmt!r}; formats: {', '.join(FORMATS)}")
-    vmap, arrays = load_map(map_path)
     src = Path(map_path)
     dest = Path(out) if out is not None else src.with_name(f"{src.stem}.{fmt}")
+    check_folder(dest.parent)
+    check_destination(dest)  # before any work: a symlink, folder or device is never replaced
+    vmap, arrays = load_map(map_path)
     writer: Callable[[Any], object]
     if fmt in ("bt", "ot"):
         tree = to_octree(vmap)

@@ -13,9 +13,8 @@ of linear keys into the target grid, ``set_normals``, ``set_spans``).
 
 from __future__ import annotations
 
-import os
-import tempfile
 import zipfile
+import zlib
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -23,10 +22,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from explorer.exceptions import MapFormatError
+from explorer.io.safe_write import atomic_write
 from explorer.map.voxel_map import Grid, VoxelMap
 from explorer.sweeping.contact_sets import ContactSet, SetStatus
 
 SCHEMA = "voxel-map/1"
+#: Most bytes one array of a ``map.npz`` may inflate to (checked in the zip directory,
+#: before anything is decompressed): a dense 1 m^3 target at 1 mm is 1 GB.
+MAX_MEMBER_BYTES = 1 << 30
+#: Most bytes all arrays together may inflate to.
+MAX_TOTAL_BYTES = 3 << 29
 STATUS_CODES = {
     SetStatus.OPEN: 0,
     SetStatus.LOCALIZED: 1,
@@ -67,25 +72,6 @@ def map_arrays(vmap: VoxelMap, sets: Sequence[ContactSet] = ()) -> dict[str, NDA
     }
 
 
-def atomic_write(path: Path, write: object) -> None:
-    """Call ``write(file)`` on a temporary file beside ``path``, then rename it over ``path``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)  # type: ignore[operator]
-            f.flush()
-            os.fsync(f.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual permissions
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def save_map(path: str | Path, vmap: VoxelMap, sets: Sequence[ContactSet] = ()) -> Path:
     """Write ``map.npz`` atomically (compressed); returns the path.
 
@@ -114,13 +100,16 @@ def read_map_arrays(path: str | Path) -> dict[str, NDArray]:
         raise _fail(p, "no such file")
     if not zipfile.is_zipfile(p):
         raise _fail(p, "not a readable npz file (not a zip archive)")
+    _check_sizes(p)
     try:
         with np.load(p, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
     except ValueError as exc:
-        raise _fail(p, f"refused to load (pickled objects are not allowed): {exc}") from exc
-    except (OSError, zipfile.BadZipFile, EOFError) as exc:
+        if "pickle" in str(exc):
+            raise _fail(p, f"refused to load (pickled objects are not allowed): {exc}") from exc
         raise _fail(p, f"not a readable npz file: {exc}") from exc
+    except (OSError, zipfile.BadZipFile, EOFError, zlib.error, MemoryError) as exc:
+        raise _fail(p, f"not a readable npz file: {type(exc).__name__}: {exc}") from exc
     for key in ("schema", "resolution", "origin", "states"):
         if key not in arrays:
             raise _fail(p, f"missing key {key!r} (has {sorted(arrays)})")
@@ -143,6 +132,65 @@ def read_map_arrays(path: str | Path) -> dict[str, NDArray]:
     return arrays
 
 
+def _check_sizes(p: Path) -> None:
+    """Refuse, from the zip directory and each array's header, what would not fit in memory."""
+    try:
+        with zipfile.ZipFile(p) as z:
+            infos = z.infolist()
+            total = sum(i.file_size for i in infos)
+            for i in infos:
+                if i.file_size > MAX_MEMBER_BYTES:
+                    raise _fail(p, f"{i.filename} would inflate to {i.file_size / 1e9:.3g} GB "
+                                f"(limit {MAX_MEMBER_BYTES / 1e9:.3g} GB); not loaded")
+            if total > MAX_TOTAL_BYTES:
+                raise _fail(p, f"the arrays would inflate to {total / 1e9:.3g} GB "
+                            f"(limit {MAX_TOTAL_BYTES / 1e9:.3g} GB); not loaded")
+            for i in infos:
+                if i.filename.endswith(".npy"):
+                    with z.open(i) as f:
+                        fmt = np.lib.format
+                        read = (fmt.read_array_header_1_0 if fmt.read_magic(f) == (1, 0)
+                                else fmt.read_array_header_2_0)
+                        shape, _, dtype = read(f, max_header_size=10000)
+                    need = int(np.prod(shape, dtype=np.float64)) * max(dtype.itemsize, 1)
+                    if need > i.file_size:
+                        raise _fail(p, f"{i.filename} claims {shape} {dtype} ({need:.3g} bytes) "
+                                    f"but holds {i.file_size} bytes")
+    except MapFormatError:
+        raise
+    except (OSError, zipfile.BadZipFile, EOFError, ValueError, zlib.error) as exc:
+        raise _fail(p, f"not a readable npz file: {type(exc).__name__}: {exc}") from exc
+
+
+def check_sets(p: Path, a: dict[str, NDArray], n_voxels: int) -> None:
+    """Refuse ``set_*`` arrays that do not describe contact sets of a map of ``n_voxels``."""
+    keys = ("set_status", "set_offsets", "set_voxels", "set_normals", "set_spans")
+    present = [k for k in keys if k in a]
+    if not present:
+        return
+    if len(present) != len(keys):
+        raise _fail(p, f"contact sets need all of {list(keys)}, has {present}")
+    status, offsets, voxels = a["set_status"], a["set_offsets"], a["set_voxels"]
+    normals, spans = a["set_normals"], a["set_spans"]
+    n = status.shape[0] if status.ndim == 1 else -1
+    ok = (
+        status.ndim == 1 and status.dtype.kind in "ui"
+        and offsets.ndim == 1 and offsets.dtype.kind in "ui" and offsets.shape == (n + 1,)
+        and voxels.ndim == 1 and voxels.dtype.kind in "ui"
+        and normals.ndim == 2 and normals.shape == (n, 3) and normals.dtype.kind == "f"
+        and spans.ndim == 1 and spans.shape == (n,) and spans.dtype.kind == "f"
+    )
+    if not ok:
+        raise _fail(p, "contact sets (set_*) have the wrong dtype or shape")
+    if n and (
+        int(offsets[0]) != 0 or np.any(np.diff(offsets) < 0) or int(offsets[-1]) != voxels.size
+        or int(status.max()) > max(STATUS_CODES.values())
+    ):
+        raise _fail(p, "contact sets (set_*) are inconsistent (offsets or status codes)")
+    if voxels.size and (int(voxels.min()) < 0 or int(voxels.max()) >= n_voxels):
+        raise _fail(p, "contact sets (set_*) name voxels outside the target volume")
+
+
 def load_map(path: str | Path) -> tuple[VoxelMap, dict[str, NDArray]]:
     """Load a ``map.npz`` into a :class:`VoxelMap` over its target volume.
 
@@ -155,8 +203,13 @@ def load_map(path: str | Path) -> tuple[VoxelMap, dict[str, NDArray]]:
     if "target_origin" in a and "target_shape" in a:
         t_origin = a["target_origin"]
         t_shape = a["target_shape"]
-        if t_origin.shape != (3,) or t_shape.shape != (3,) or np.any(t_shape <= 0):
-            raise _fail(p, "target_origin/target_shape are malformed")
+        if (
+            t_origin.shape != (3,) or t_shape.shape != (3,) or t_origin.dtype.kind != "f"
+            or t_shape.dtype.kind not in "ui" or not np.all(np.isfinite(t_origin))
+            or np.any(t_shape <= 0)
+        ):
+            raise _fail(p, "target_origin/target_shape are malformed (3 finite floats, "
+                        "3 positive integers)")
         grid = Grid(tuple(map(float, t_origin)), res, tuple(int(v) for v in t_shape))  # type: ignore[arg-type]
         offset = np.rint((a["origin"] - t_origin) / res).astype(np.int64)
         if np.any(offset < 0) or np.any(offset + states.shape > t_shape):
@@ -164,6 +217,7 @@ def load_map(path: str | Path) -> tuple[VoxelMap, dict[str, NDArray]]:
     else:
         grid = Grid(tuple(map(float, a["origin"])), res, tuple(int(v) for v in states.shape))  # type: ignore[arg-type]
         offset = np.zeros(3, np.int64)
+    check_sets(p, a, int(np.prod(np.asarray(grid.shape, dtype=np.float64))))
     vmap = VoxelMap(grid)
     ijk = np.argwhere(states != 0).astype(np.int64)
     if len(ijk):
