@@ -40,6 +40,9 @@ from sim.generated import check_family_seed, generate
 
 #: Object kinds :func:`build_shape` understands.
 KINDS = ("box", "cylinder", "sphere", "l_block", "u_channel", "generated", "mesh", "urdf")
+#: Most faces and vertices of a mesh object: pybullet's shared-memory limits are 524288
+#: indices (174762 triangles) and 131072 vertices per shape.
+MAX_MESH_FACES, MAX_MESH_VERTICES = 174_762, 131_072
 #: How far [m] an object may reach below the table plane before it "intersects" it.
 TABLE_TOLERANCE = 1e-6
 
@@ -121,7 +124,7 @@ def build_shape(spec: Mapping[str, Any]) -> Shape | None:
             return _generated(spec)
         if kind == "mesh":
             path = _file(spec, (".obj", ".stl"))
-            return Mesh.from_file(path, _scale(spec, str(path)))
+            return _face_count_checked(Mesh.from_file(path, _scale(spec, str(path))), path)
         if kind == "urdf":
             _file(spec, (".urdf",))
             _scale(spec, str(spec["path"]))
@@ -129,6 +132,17 @@ def build_shape(spec: Mapping[str, Any]) -> Shape | None:
     except InvalidShapeError as exc:
         raise ObjectSpecError(str(exc)) from exc
     raise ObjectSpecError(f"unknown object kind {kind!r}; known kinds: {', '.join(KINDS)}")
+
+
+def _face_count_checked(mesh: Mesh, path: Path) -> Mesh:
+    """``mesh`` if pybullet can take it (its shared-memory limits on vertices and indices)."""
+    nv, nf = len(mesh.vertices), len(mesh.faces)
+    if nv > MAX_MESH_VERTICES or nf > MAX_MESH_FACES:
+        raise ObjectSpecError(
+            f"object file {path}: {nf} faces and {nv} vertices; the simulator takes at most "
+            f"{MAX_MESH_FACES} faces and {MAX_MESH_VERTICES} vertices (simplify the mesh)"
+        )
+    return mesh
 
 
 def _generated(spec: Mapping[str, Any]) -> Mesh:

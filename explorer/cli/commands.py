@@ -25,6 +25,9 @@ def progress(msg: str) -> None:
 
 def bench(args: argparse.Namespace) -> int:
     """``explorer bench WHAT``: one benchmark, one JSON line on stdout."""
+    from explorer.cli import checks
+
+    checks.seed(args.seed)
     result: dict[str, Any]
     if args.what == "sweep":
         from explorer.evaluation.bench import bench_sweep
@@ -69,32 +72,42 @@ def bench(args: argparse.Namespace) -> int:
 
 def episode_config_of(args: argparse.Namespace) -> Any:
     """The :class:`~explorer.runtime.config.EpisodeConfig` of ``explorer run``'s flags, checked."""
+    from explorer.cli import checks
     from explorer.runtime.config import episode_config, parse_friction, parse_object
     from explorer.strategies import make_strategy
+    from sim.objects import build_shape
 
+    checks.seed(args.seed)
+    checks.budget(args.budget)
+    checks.resolution(args.resolution)
     obj = parse_object(args.object, args.position, args.yaw, args.scale)
     if obj["kind"] == "mesh":
-        from sim.objects import build_shape
-
-        note = getattr(build_shape(obj), "repaired", None)  # a bad file fails here, exit 2
+        shape = checks.mesh_file(obj)  # a bad file fails here, exit 2
+        note = getattr(shape, "repaired", None)
         if note:
             progress(f"object file {obj['path']}: repaired ({note})")
+    else:
+        shape = build_shape(obj)
     cfg = episode_config(
         obj, args.strategy, args.cost, args.budget, args.resolution, args.seed, args.noise,
         parse_friction(args.friction_cone), getattr(args, "target", None),
     )  # fmt: skip
+    checks.episode(cfg, shape)
     make_strategy(cfg.strategy, **cfg.strategy_options)  # fail early on a bad name or options
     return cfg
 
 
 def run(args: argparse.Namespace) -> int:
     """``explorer run``: one episode, its files and a summary."""
-    from explorer.cli.run import run_and_write, summary
+    from explorer.cli.run import OUTPUT_FILES, default_out_dir, run_and_write
+    from explorer.cli.run import summary as run_summary
+    from explorer.io.safe_write import check_folder
 
     cfg = episode_config_of(args)
-    out = Path(args.out) if args.out else None
+    out = Path(args.out) if args.out else default_out_dir(cfg)
+    check_folder(out, OUTPUT_FILES)
     result, files = run_and_write(cfg, out, quiet=args.quiet)
-    print(summary(result, files))
+    print(run_summary(result, files))
     return 0
 
 
@@ -102,11 +115,18 @@ def batch(args: argparse.Namespace) -> int:
     """``explorer batch GRID``: a resumable grid of episodes."""
     from tqdm import tqdm
 
-    from explorer.evaluation.batch import load_grid, run_batch
+    from explorer.cli import checks
+    from explorer.evaluation.batch import OUTPUT_FILES, load_grid, run_batch
+    from explorer.io.safe_write import check_folder
 
+    checks.workers(args.workers)
     tasks = load_grid(args.grid)
-    if args.workers < 1:
-        raise InvalidInputError(f"--workers must be >= 1, got {args.workers}")
+    check_folder(args.out, OUTPUT_FILES)
+    if args.ray is not None:
+        import importlib.util
+
+        if importlib.util.find_spec("ray") is None:
+            raise InvalidInputError("--ray needs Ray: pip install -e '.[cluster]'")
     bar = tqdm(total=len(tasks), unit="episode", file=sys.stderr, dynamic_ncols=True)
 
     def progress(done: int, total: int) -> None:
@@ -126,21 +146,27 @@ def batch(args: argparse.Namespace) -> int:
 
 def grasps(args: argparse.Namespace) -> int:
     """``explorer grasps MAP``: grasp candidates on a map, optionally tried in simulation."""
+    from explorer.cli import checks
     from explorer.grasping import episode_object, plan, try_grasps, write_grasps
+    from explorer.io.safe_write import check_folder, staged_folder
 
     map_path = Path(args.map)
-    result = plan(map_path)
+    checks.seed(args.seed)
+    if args.trial and not 1 <= args.top <= 1000:
+        raise InvalidInputError(f"--top must be in [1, 1000], got {args.top}")
+    placement = episode_object(map_path) if args.trial else None  # before any work
     out = Path(args.out) if args.out else map_path.parent
-    files = write_grasps(result.candidates, out, map_path)
+    check_folder(out, ("grasps.json", "grasps.png"))
+    result = plan(map_path)
+    with staged_folder(out) as tmp:  # grasps.png is not written through atomic_write
+        written = write_grasps(result.candidates, tmp, map_path)
+    files = [out / p.name for p in written]
     summary: dict[str, Any] = {"grasps": len(result.candidates), "file": str(files[0])}
     if not result.candidates:
         summary["message"] = result.message
     if args.trial:
-        if args.top < 1:
-            raise InvalidInputError(f"--top must be >= 1, got {args.top}")
-        trial = try_grasps(
-            result.candidates, episode_object(map_path), top=args.top, seed=args.seed
-        )
+        assert placement is not None
+        trial = try_grasps(result.candidates, placement, top=args.top, seed=args.seed)
         summary.update(
             {
                 "success_rate": trial["success_rate"],
@@ -163,10 +189,14 @@ def grasps(args: argparse.Namespace) -> int:
 
 def compare(args: argparse.Namespace) -> int:
     """``explorer compare``: the same objects and seeds under several strategies."""
+    from explorer.cli import checks
     from explorer.evaluation.compare import compare
 
-    if args.workers < 1:
-        raise InvalidInputError(f"--workers must be >= 1, got {args.workers}")
+    checks.workers(args.workers)
+    checks.budget(args.budget)
+    from explorer.io.safe_write import check_folder
+
+    check_folder(args.out, ("compare.csv", "compare.md", "coverage_time.png"))
     result = compare(
         args.objects,
         args.strategies,
@@ -191,7 +221,11 @@ def reproduce(args: argparse.Namespace) -> int:
     bad = [n for n in args.noise if n not in NOISE_PRESETS]
     if bad:
         raise InvalidInputError(f"unknown noise presets {bad}; known: {list(NOISE_PRESETS)}")
-    reproduce_jentoft2011(Path(args.out), progress=progress, extra_noise=tuple(args.noise))
+    from explorer.io.safe_write import check_folder, staged
+
+    check_folder(args.out, ("table.json",))
+    with staged(args.out):
+        reproduce_jentoft2011(Path(args.out), progress=progress, extra_noise=tuple(args.noise))
     print(Path(args.out) / "table.json")
     return 0
 

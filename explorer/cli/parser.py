@@ -128,10 +128,17 @@ def _bench(sub: Sub) -> None:
     b.set_defaults(func=commands.bench)
 
 
+DEBUG_HELP = "on an internal failure, print the traceback; let warnings and banners through"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for tests and docs)."""
     p = _Parser(prog="explorer", description="Space-Sweeping exploration by touch.")
+    p.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for add in (_run, _batch, _grasps, _compare, _reproduce, _export, _bench):
         add(sub)
+    for sp in sub.choices.values():
+        sp.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help=DEBUG_HELP)
     return p

@@ -8,19 +8,22 @@ so a bad flag or an interrupted run leaves no half-written file.
 from __future__ import annotations
 
 import re
-import signal
 import sys
-import threading
 from collections.abc import Callable
 from pathlib import Path
 
+from explorer.cli.interrupts import interrupts_raise
 from explorer.evaluation.episodes import (
     HEADLINE_METRICS,
     EpisodeResult,
     run_episode,
     write_outputs,
 )
+from explorer.io.safe_write import check_folder, staged
 from explorer.runtime.config import EpisodeConfig
+
+#: The files ``explorer run`` writes into its folder.
+OUTPUT_FILES = ("episode.json", "map.npz", "map.png", "object.obj")
 
 
 def default_out_dir(cfg: EpisodeConfig) -> Path:
@@ -82,30 +85,27 @@ def progress_bar(total: float) -> tuple[Callable[[float], None], Callable[[], No
 
 
 def run_and_write(cfg: EpisodeConfig, out: Path | None, quiet: bool = False) -> tuple:
-    """Run ``cfg`` with a progress bar, write the files; returns (result, files)."""
+    """Run ``cfg`` with a progress bar, write the files; returns (result, files).
+
+    The output folder is checked first (a folder we can write, no symlink or device where
+    a file goes); the files are committed together once all are written, so an
+    interrupt (SIGINT, SIGTERM) or a failure leaves the folder as it was.
+    """
+    folder = out or default_out_dir(cfg)
+    check_folder(folder, OUTPUT_FILES)
     update, close = progress_bar(cfg.budget) if not quiet else (None, lambda: None)
-    # Ctrl-C raises KeyboardInterrupt as usual, and is also remembered: code that
-    # swallows the exception (a JIT compiling at that moment, say) cannot lose it,
-    # because the loop's progress callback raises it again.
-    interrupted: list[int] = []
+    with interrupts_raise() as check:
 
-    def on_sigint(signum: int, frame: object) -> None:
-        interrupted.append(signum)
-        raise KeyboardInterrupt
+        def progress(t: float) -> None:
+            check()
+            if update is not None:
+                update(t)
 
-    def progress(t: float) -> None:
-        if interrupted:
-            raise KeyboardInterrupt
-        if update is not None:
-            update(t)
-
-    main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGINT, on_sigint) if main else None
-    try:
-        result = run_episode(cfg, progress=progress)
-    finally:
-        close()
-        if main:
-            signal.signal(signal.SIGINT, previous)
-    files = write_outputs(result, out or default_out_dir(cfg))
+        try:
+            result = run_episode(cfg, progress=progress)
+        finally:
+            close()
+        with staged(folder):
+            files = write_outputs(result, folder)
+            check()
     return result, files

@@ -27,6 +27,7 @@ import csv
 import hashlib
 import io
 import json
+import math
 import tomllib
 import traceback
 from collections.abc import Callable, Iterable, Sequence
@@ -37,7 +38,10 @@ from typing import Any
 
 from explorer.evaluation.episodes import HEADLINE_METRICS
 from explorer.exceptions import InvalidInputError
-from explorer.io.map_io import atomic_write
+from explorer.io.safe_write import atomic_write, staged
+
+#: Largest grid file read.
+MAX_GRID_BYTES = 1 << 20
 
 COLUMNS = (
     "id",
@@ -53,6 +57,81 @@ COLUMNS = (
     "real_time_factor",
     "planning_time_p50_s",
 )
+
+
+#: The files a batch writes at its top (each episode's own are in ``episodes/<id>/``).
+OUTPUT_FILES = ("results.csv", "results.parquet", "coverage.png")
+#: Longest episode [simulated s]: a day.
+MAX_BUDGET = 86400.0
+#: Finest and coarsest voxel [m] (the finger's links are 20 mm wide).
+MIN_RESOLUTION, MAX_RESOLUTION = 0.0002, 0.02
+MAX_SEED = 2**32 - 1
+
+
+def check_seed(value: Any, what: str = "seed") -> int:
+    """A seed: an integer in [0, 2**32)."""
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_SEED:
+        raise InvalidInputError(f"{what} must be an integer in [0, {MAX_SEED}], got {value!r}")
+    return value
+
+
+def check_budget(value: Any, what: str = "budget") -> float:
+    """A budget: a number of simulated seconds in (0, MAX_BUDGET]."""
+    ok = isinstance(value, int | float) and not isinstance(value, bool)
+    if not (ok and math.isfinite(value) and 0 < value <= MAX_BUDGET):
+        raise InvalidInputError(
+            f"{what} must be a positive number of simulated seconds, at most {MAX_BUDGET:g}, "
+            f"got {value!r}"
+        )
+    return float(value)
+
+
+def check_resolution(value: Any, what: str = "resolution") -> float:
+    """A voxel edge: a number in [MIN_RESOLUTION, MAX_RESOLUTION] metres."""
+    ok = isinstance(value, int | float) and not isinstance(value, bool)
+    if not (ok and math.isfinite(value) and MIN_RESOLUTION <= value <= MAX_RESOLUTION):
+        raise InvalidInputError(
+            f"{what} must be a positive length from {MIN_RESOLUTION:g} to {MAX_RESOLUTION:g} m, "
+            f"got {value!r}"
+        )
+    return float(value)
+
+
+def check_unique(items: Sequence[Any], what: str) -> None:
+    """Refuse a list that names an entry twice (it would run the same episodes twice)."""
+    seen: set[Any] = set()
+    twice = [x for x in items if x in seen or seen.add(x)]  # type: ignore[func-returns-value]
+    if twice:
+        raise InvalidInputError(f"{what} names {sorted(set(map(str, twice)))} more than once")
+
+
+def check_episodes(objects: Sequence[str], strategies: Sequence[str], costs: Sequence[str],
+                   noise: Sequence[str], where: str) -> None:
+    """Every object, strategy (with each cost it takes) and noise preset of a grid, built once.
+
+    Raises:
+        InvalidInputError: (or the planners' plug-in errors) the first bad one, named.
+    """
+    from dataclasses import fields
+
+    from explorer.runtime.config import parse_object
+    from explorer.strategies import make_strategy, strategy_class
+    from sim.noise import NOISE_PRESETS
+
+    for o in objects:
+        parse_object(o)
+    bad = [n for n in noise if n not in NOISE_PRESETS]
+    if bad:
+        raise InvalidInputError(f"{where}: unknown noise {bad}; known: {list(NOISE_PRESETS)}")
+    for s in strategies:
+        takes_cost = "cost" in {f.name for f in fields(strategy_class(s).options_class)}
+        for c in costs:
+            if c and takes_cost:
+                make_strategy(s, cost=c)
+            elif c:
+                raise InvalidInputError(f"{where}: strategy {s!r} takes no cost, got {c!r}")
+            else:
+                make_strategy(s)
 
 
 @dataclass(frozen=True)
@@ -84,9 +163,17 @@ def load_grid(path: str | Path) -> list[Task]:
     """
     p = Path(path)
     try:
-        doc = tomllib.loads(p.read_text())
-    except FileNotFoundError as exc:
-        raise InvalidInputError(f"grid file {p} does not exist") from exc
+        if not p.is_file():
+            raise InvalidInputError(
+                f"grid file {p} " + ("is not a file" if p.exists() else "does not exist")
+            )
+        if p.stat().st_size > MAX_GRID_BYTES:
+            raise InvalidInputError(f"grid file {p} is over {MAX_GRID_BYTES >> 20} MiB")
+        doc = tomllib.loads(p.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise InvalidInputError(f"grid file {p} is not text (UTF-8 TOML)") from exc
+    except OSError as exc:
+        raise InvalidInputError(f"grid file {p} cannot be read: {exc.strerror}") from exc
     except tomllib.TOMLDecodeError as exc:
         raise InvalidInputError(f"grid file {p} is not valid TOML: {exc}") from exc
     known = {"budget", "resolution", "objects", "strategies", "costs", "seeds", "noise"}
@@ -101,30 +188,25 @@ def load_grid(path: str | Path) -> list[Task]:
         return v
 
     seeds = doc.get("seeds", [0])
-    if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) for s in seeds):
+    if not isinstance(seeds, list) or not seeds:
         raise InvalidInputError(f"grid file {p}: 'seeds' must be a non-empty list of integers")
-    budget = float(doc.get("budget", 30.0))
-    resolution = float(doc.get("resolution", 0.001))
-    if not budget > 0 or not resolution > 0:
-        raise InvalidInputError(f"grid file {p}: budget and resolution must be positive")
-    from explorer.runtime.config import expand_objects, parse_object
-    from sim.noise import NOISE_PRESETS
+    for s in seeds:
+        check_seed(s, f"grid file {p}: each of 'seeds'")
+    budget = check_budget(doc.get("budget", 30.0), f"grid file {p}: 'budget'")
+    resolution = check_resolution(doc.get("resolution", 0.001), f"grid file {p}: 'resolution'")
+    from explorer.runtime.config import expand_objects
 
     objects = expand_objects(strings("objects", ["box"]))
-    for o in objects:
-        parse_object(o)  # a bad object is a bad grid, found before anything runs
+    strategies, costs = strings("strategies", ["scripted"]), strings("costs", [""])
     noise = strings("noise", ["none"])
-    if set(noise) - set(NOISE_PRESETS):
-        raise InvalidInputError(f"grid file {p}: noise must be among {list(NOISE_PRESETS)}")
+    for key, items in (("objects", objects), ("strategies", strategies), ("costs", costs),
+                       ("seeds", seeds), ("noise", noise)):
+        check_unique(items, f"grid file {p}: {key!r}")
+    # a bad object, strategy or cost is a bad grid, found before anything runs
+    check_episodes(objects, strategies, costs, noise, f"grid file {p}")
     return [
         Task(o, s, c, int(seed), n, budget, resolution)
-        for o, s, c, seed, n in product(
-            objects,
-            strings("strategies", ["scripted"]),
-            strings("costs", [""]),
-            seeds,
-            strings("noise", ["none"]),
-        )
+        for o, s, c, seed, n in product(objects, strategies, costs, seeds, noise)
     ]
 
 
@@ -148,7 +230,8 @@ def run_task(task: dict[str, Any], out_dir: str) -> dict[str, Any]:
             parse_object(t.object), t.strategy, t.cost, t.budget, t.resolution, t.seed, t.noise
         )
         result = run_episode(cfg)
-        write_outputs(result, folder, figure=False)
+        with staged(folder):  # all of an episode's files, or none
+            write_outputs(result, folder, figure=False)
         (folder / "error.json").unlink(missing_ok=True)
         row.update({k: result.metrics.get(k) for k in COLUMNS if k in result.metrics})
         row.update(status="ok", error="")

@@ -32,8 +32,15 @@ from typing import Any
 
 import numpy as np
 
-from explorer.evaluation.batch import COLUMNS
-from explorer.io.map_io import atomic_write
+from explorer.evaluation.batch import (
+    COLUMNS,
+    check_budget,
+    check_episodes,
+    check_seed,
+    check_unique,
+)
+from explorer.exceptions import InvalidInputError
+from explorer.io.safe_write import atomic_write, staged
 
 #: The strategies whose coverage the others are divided by, in the table's order.
 BASELINES = ("random_probes", "scripted")
@@ -131,9 +138,10 @@ def run_compare_task(task: dict[str, Any], out_dir: str) -> dict[str, Any]:
         samples = recorder.samples
         curve = coverage_curve(samples, result.object_placement, result.target, t.resolution)
         curve.append((float(result.metrics["sim_time_s"]), float(result.metrics["coverage"] or 0)))
-        write_episode(result, folder)
         lines = "t_s,coverage\n" + "".join(f"{a:.3f},{b:.6f}\n" for a, b in curve)
-        atomic_write(folder / "curve.csv", lambda f: f.write(lines.encode()))
+        with staged(folder):  # all of an episode's files, or none
+            write_episode(result, folder)
+            atomic_write(folder / "curve.csv", lambda f: f.write(lines.encode()))
         row.update({k: result.metrics.get(k) for k in COLUMNS if k in result.metrics})
         row.update(status="ok", error="", curve=curve)
     except Exception as exc:  # recorded; the comparison goes on
@@ -158,6 +166,32 @@ def tasks_of(objects: Sequence[str], strategies: Sequence[str], seeds: Sequence[
     return out
 
 
+def check_compare(objects: Sequence[str], strategies: Sequence[str], seeds: Sequence[int],
+                  budget: float, costs: Sequence[str] | None, noises: Sequence[str]) -> None:
+    """Every part of a comparison, checked before anything runs (objects already expanded).
+
+    Raises:
+        InvalidInputError: (or the planners' plug-in errors) the first bad part, named.
+    """
+    from explorer.strategies import make_strategy
+
+    if not (objects and strategies and seeds and noises):
+        raise InvalidInputError("compare needs at least one object, strategy, seed and noise")
+    check_budget(budget, "--budget")
+    for seed in seeds:
+        check_seed(seed, "each of --seeds")
+    for what, items in (("--objects", objects), ("--strategies", strategies),
+                        ("--seeds", seeds), ("--costs", costs or []), ("--noise", noises)):
+        check_unique(items, what)
+    check_episodes(objects, [], [""], noises, "compare")
+    for s in strategies:
+        if costs and _strategy_takes_cost(s):
+            for c in costs:
+                make_strategy(s, cost=c)
+        else:
+            make_strategy(s)
+
+
 def compare(objects: list[str], strategies: list[str], seeds: list[int], budget: float,
             out_dir: Path, costs: list[str] | None = None, workers: int = 1,
             noises: Sequence[str] = ("none",),
@@ -165,26 +199,16 @@ def compare(objects: list[str], strategies: list[str], seeds: list[int], budget:
     """Run the comparison and write its table (CSV, Markdown) and plot; see the module doc.
 
     ``noises``: the sensor noise presets, each a set of rows (labelled ``@preset``).
-    ``progress`` gets one line per finished episode.
+    ``progress`` gets one line per finished episode. Everything is checked first
+    (:func:`check_compare`): a bad part raises before anything runs or is written.
 
     Returns:
         ``{"rows": [...], "summary": [...], "files": {"csv", "markdown", "plot"}}``.
     """
-    from explorer.exceptions import InvalidInputError
-    from explorer.runtime.config import expand_objects, parse_object
+    from explorer.runtime.config import expand_objects
 
     objects = expand_objects(objects)
-    if not (objects and strategies and seeds):
-        raise InvalidInputError("compare needs at least one object, strategy and seed")
-    if not budget > 0:
-        raise InvalidInputError(f"budget must be a positive number of seconds, got {budget!r}")
-    for o in objects:
-        parse_object(o)  # a bad object fails before anything runs
-    from sim.noise import NOISE_PRESETS
-
-    bad = [n for n in noises if n not in NOISE_PRESETS]
-    if bad or not noises:
-        raise InvalidInputError(f"unknown noise preset(s) {bad}; known: {', '.join(NOISE_PRESETS)}")
+    check_compare(objects, strategies, seeds, budget, costs, noises)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     tasks = tasks_of(objects, strategies, seeds, budget, costs, noises)

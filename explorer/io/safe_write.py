@@ -38,6 +38,9 @@ class _Stage:
 
 
 _local = threading.local()
+#: Every destination a :func:`staged` block of this process has committed, in order (the
+#: command line tells an interrupt that came after its files were written from one before).
+COMMITTED: list[Path] = []
 
 
 def _stage() -> _Stage | None:
@@ -220,6 +223,7 @@ def staged_folder(out: str | Path) -> Iterator[Path]:
                 check_destination(out / name)
             for name in names:
                 os.replace(tmp / name, out / name)
+                COMMITTED.append(out / name)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         _discard(stage)
@@ -277,6 +281,7 @@ def staged(*folders: str | Path) -> Iterator[list[Path]]:
             for tmp, dest in stage.pending:
                 os.replace(tmp, dest)
                 committed.append(dest)
+                COMMITTED.append(dest)
     except BaseException:
         _discard(stage)
         raise
