@@ -14,7 +14,6 @@ of linear keys into the target grid, ``set_normals``, ``set_spans``).
 from __future__ import annotations
 
 import zipfile
-import zlib
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -108,7 +107,7 @@ def read_map_arrays(path: str | Path) -> dict[str, NDArray]:
         if "pickle" in str(exc):
             raise _fail(p, f"refused to load (pickled objects are not allowed): {exc}") from exc
         raise _fail(p, f"not a readable npz file: {exc}") from exc
-    except (OSError, zipfile.BadZipFile, EOFError, zlib.error, MemoryError) as exc:
+    except Exception as exc:  # zipfile and numpy raise many kinds on a damaged file
         raise _fail(p, f"not a readable npz file: {type(exc).__name__}: {exc}") from exc
     for key in ("schema", "resolution", "origin", "states"):
         if key not in arrays:
@@ -158,7 +157,7 @@ def _check_sizes(p: Path) -> None:
                                     f"but holds {i.file_size} bytes")
     except MapFormatError:
         raise
-    except (OSError, zipfile.BadZipFile, EOFError, ValueError, zlib.error) as exc:
+    except Exception as exc:  # zipfile raises many kinds (encrypted, unknown compression, ...)
         raise _fail(p, f"not a readable npz file: {type(exc).__name__}: {exc}") from exc
 
 
