@@ -23,6 +23,7 @@ from collections.abc import Iterator, Sequence
 from explorer.cli.interrupts import Terminated
 from explorer.cli.parser import build_parser
 from explorer.exceptions import ExplorerError, InvalidInputError, MapFormatError
+from explorer.io.quiet import flush_c_stdio
 
 
 def one_line(text: str) -> str:
@@ -64,18 +65,11 @@ def _quiet(debug: bool) -> Iterator[None]:
         finally:
             with contextlib.suppress(OSError, ValueError):
                 sys.stdout.flush()
-            _flush_c_stdio()  # C code's buffered output goes where fd 1 pointed meanwhile
+            flush_c_stdio()  # C code's buffered output goes where fd 1 pointed meanwhile
             sys.stdout.close()
             sys.stdout = stdout
             os.dup2(saved, 1)
             os.close(saved)
-
-
-def _flush_c_stdio() -> None:
-    with contextlib.suppress(Exception):
-        import ctypes
-
-        ctypes.CDLL(None).fflush(None)
 
 
 def _fd(stream: object) -> int:
@@ -140,7 +134,9 @@ def bad_input_errors() -> tuple[type[BaseException], ...]:
 
 def _main(argv: list[str], debug: bool) -> int:
     if not debug:
-        import_quietly()
+        from explorer.io.quiet import quiet_worker
+
+        quiet_worker()  # pybullet's banner discarded
     bad_input = bad_input_errors()
     try:
         args = build_parser().parse_args(argv)
@@ -176,25 +172,3 @@ def _main(argv: list[str], debug: bool) -> int:
 def _debug(debug: bool) -> None:
     if debug:
         traceback.print_exc(file=sys.stderr)
-
-
-def import_quietly() -> None:
-    """Import pybullet with its build-time banner (printed on stderr) discarded."""
-    if "pybullet" in sys.modules:
-        return
-    for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(OSError, ValueError):
-            stream.flush()
-    saved = [os.dup(1), os.dup(2)]
-    sink = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(sink, 1)
-        os.dup2(sink, 2)
-        import pybullet  # noqa: F401
-
-        _flush_c_stdio()
-    finally:
-        os.dup2(saved[0], 1)
-        os.dup2(saved[1], 2)
-        for fd in (*saved, sink):
-            os.close(fd)

@@ -38,6 +38,7 @@ from typing import Any
 
 from explorer.evaluation.episodes import HEADLINE_METRICS
 from explorer.exceptions import InvalidInputError
+from explorer.io.quiet import quiet_worker
 from explorer.io.safe_write import atomic_write, staged
 
 #: Largest grid file read.
@@ -322,9 +323,7 @@ def _execute(
         return
     import multiprocessing as mp
 
-    from sim.quiet import import_pybullet_quietly
-
-    with mp.get_context("spawn").Pool(max(1, workers), import_pybullet_quietly) as procs:
+    with mp.get_context("spawn").Pool(max(1, workers), quiet_worker) as procs:
         yield from procs.imap_unordered(_run_task_star, [(p, out) for p in payloads])
 
 

@@ -40,6 +40,7 @@ from explorer.evaluation.batch import (
     check_unique,
 )
 from explorer.exceptions import InvalidInputError
+from explorer.io.quiet import quiet_worker
 from explorer.io.safe_write import atomic_write, staged
 
 #: The strategies whose coverage the others are divided by, in the table's order.
@@ -222,9 +223,7 @@ def compare(objects: list[str], strategies: list[str], seeds: list[int], budget:
     if workers <= 1:
         rows = [done(k + 1, _star(p)) for k, p in enumerate(payloads)]
     else:
-        from sim.quiet import import_pybullet_quietly
-
-        with mp.get_context("spawn").Pool(workers, import_pybullet_quietly) as pool:
+        with mp.get_context("spawn").Pool(workers, quiet_worker) as pool:
             by_id = {}
             for k, row in enumerate(pool.imap_unordered(_star, payloads), start=1):
                 by_id[row["id"]] = done(k, row)
