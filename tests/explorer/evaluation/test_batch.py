@@ -110,8 +110,10 @@ def test_local_pool_gives_the_same_table_as_in_process(tmp_path):
         assert pa.read_bytes() == pb.read_bytes()
 
 
+@pytest.mark.slow
 def test_ray_run_matches_the_local_pool(tmp_path):
-    ray = pytest.importorskip("ray", reason="Ray is an optional extra (pip install -e .[cluster])")
+    import ray  # in the dev extra, so that this runs in CI: never skipped
+
     tasks = load_grid(
         _grid(
             tmp_path, 'budget = 1.0\nobjects = ["box"]\nstrategies = ["random"]\nseeds = [0, 1]\n'
@@ -123,9 +125,14 @@ def test_ray_run_matches_the_local_pool(tmp_path):
         r = run_batch(tasks, tmp_path / "ray", ray_address=address)
     finally:
         ray.shutdown()
-    local = run_batch(tasks, tmp_path / "local")
+    local = run_batch(tasks, tmp_path / "local", workers=2)  # the local process pool
+    assert [x["status"] for x in r] == ["ok", "ok"]
     keys = ("id", "status", "contacts_detected", "map_nodes", "free_coverage")
     assert [{k: x[k] for k in keys} for x in r] == [{k: x[k] for k in keys} for x in local]
+    for t in tasks:  # the same maps, byte for byte
+        pr = tmp_path / "ray" / "episodes" / t.id / "map.npz"
+        pl = tmp_path / "local" / "episodes" / t.id / "map.npz"
+        assert pr.read_bytes() == pl.read_bytes()
 
 
 def test_cli_batch_exit_codes(tmp_path, capsys):
