@@ -163,10 +163,26 @@ def _main(argv: list[str], debug: bool) -> int:
         _say("failed", str(exc))
         return 1
     except Exception as exc:  # an internal failure: say what, exit 1
+        cause = _interrupt_behind(exc)
+        if cause is not None:  # cleanup code that failed on its way out of an interrupt
+            _debug(debug)
+            return _interrupted(cause)
         _debug(debug)
         hint = "" if debug else " (rerun with --debug for the traceback)"
         _say("internal error", f"{type(exc).__name__}: {exc}{hint}")
         return 1
+
+
+def _interrupt_behind(exc: BaseException) -> BaseException | None:
+    """The KeyboardInterrupt (or SIGTERM) that ``exc`` was raised while handling, if any."""
+    seen = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return e
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return None
 
 
 def _debug(debug: bool) -> None:

@@ -105,15 +105,8 @@ def check_folder(path: str | Path, files: tuple[str, ...] = ()) -> Path:
     return p
 
 
-def _mkstemp(folder: Path, name: str) -> tuple[int, str]:
-    for _ in range(100):
-        tmp = folder / f".{name}.explorer-{os.getpid()}-{secrets.token_hex(4)}.tmp"
-        try:
-            return os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600), \
-                str(tmp)
-        except FileExistsError:
-            continue
-    raise FileExistsError(errno.EEXIST, "no unique temporary name", str(folder))
+def _temp_name(folder: Path, name: str) -> Path:
+    return folder / f".{name}.explorer-{os.getpid()}-{secrets.token_hex(4)}.tmp"
 
 
 def _mkdirs(folder: Path, stage: _Stage | None) -> None:
@@ -123,12 +116,13 @@ def _mkdirs(folder: Path, stage: _Stage | None) -> None:
         missing.append(p)
         p = p.parent
     for d in reversed(missing):
+        if stage is not None:  # known before it exists: an interrupt cannot come between
+            stage.made_dirs.append(d)
         try:
             d.mkdir()
-        except FileExistsError:
-            continue
-        if stage is not None:
-            stage.made_dirs.append(d)
+        except FileExistsError:  # someone else's: never ours to remove
+            if stage is not None:
+                stage.made_dirs.remove(d)
 
 
 def atomic_write(path: str | Path, write: Callable[[IO[bytes]], Any]) -> None:
@@ -142,9 +136,18 @@ def atomic_write(path: str | Path, write: Callable[[IO[bytes]], Any]) -> None:
     path = Path(path)
     check_destination(path)
     stage = _stage()
-    _mkdirs(path.parent, stage)
-    fd, tmp = _mkstemp(path.parent, path.name)
+    tmp: Path | None = None
     try:
+        _mkdirs(path.parent, stage)
+        for _ in range(100):
+            tmp = _temp_name(path.parent, path.name)  # named before it exists (see except)
+            try:
+                fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600)
+                break
+            except FileExistsError:
+                continue
+        else:
+            raise FileExistsError(errno.EEXIST, "no unique temporary name", str(path.parent))
         with os.fdopen(fd, "wb") as f:
             write(f)
             f.flush()
@@ -153,14 +156,20 @@ def atomic_write(path: str | Path, write: Callable[[IO[bytes]], Any]) -> None:
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual permissions
         if stage is not None:
+            for old, dest in stage.pending:
+                if dest == path:  # written twice in one block: the last one counts
+                    old.unlink(missing_ok=True)
             stage.pending = [(t, d) for t, d in stage.pending if d != path]
-            stage.pending.append((Path(tmp), path))
+            stage.pending.append((tmp, path))
+            tmp = None  # the stage has it now
             return
         check_destination(path)
         os.replace(tmp, path)
+        tmp = None
         remove_stale_temporaries(path.parent)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+    except BaseException:  # an interrupt may come anywhere, even before the file exists
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
         raise
 
 

@@ -315,3 +315,38 @@ def test_a_good_run_into_an_existing_folder_keeps_others_files(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == [
         "episode.json", "map.npz", "map.png", "notes.txt", "object.obj"]
     assert snapshot(tmp_path)["o/notes.txt"] == before["o/notes.txt"]
+
+
+NOISY = '''
+import warnings
+
+import numpy as np
+
+from explorer import DONE, Strategy
+
+
+class Noisy(Strategy):
+    name = "noisy"
+
+    def reset(self, ctx, obs):
+        self.n = 0
+
+    def next_command(self, tick, sweeper):
+        self.n += 1
+        warnings.warn("a plug-in's own warning", UserWarning, stacklevel=1)
+        np.log(np.zeros(1))  # RuntimeWarning: divide by zero
+        return DONE if self.n > 5 else None
+'''
+
+
+@pytest.mark.slow
+def test_warnings_do_not_reach_stderr_unless_debug(tmp_path):
+    (tmp_path / "noisy.py").write_text(NOISY)
+    argv = ["run", "--strategy", "noisy:Noisy", "--budget", "0.2", "--quiet"]
+    r = explorer(*argv, "--out", str(tmp_path / "o"), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr == ""
+    r = explorer("--debug", *argv, "--out", str(tmp_path / "o2"), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "UserWarning: a plug-in's own warning" in r.stderr
+    assert "RuntimeWarning" in r.stderr
