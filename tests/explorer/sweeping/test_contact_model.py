@@ -187,8 +187,11 @@ def test_in_simulation_every_set_holds_a_true_contact(name: str) -> None:
     """Ground truth (pybullet's contact points) lies in every set the model narrowed."""
     from explorer.runtime.config import parse_object
 
-    # 60 s: the probes start from the target volume, 10-40 mm out, and take a while to touch
-    cfg = EpisodeConfig(object=parse_object(name), strategy="scripted", budget=60.0)
+    # the probes start from the target volume, 10-40 mm out, and take a while to touch;
+    # on the L-block the first probes stop on the arm's stall, which opens no set (none
+    # in 60 s, 10 contacts in 120 s: measured), so it runs longer
+    budget = 120.0 if name == "l_block" else 60.0
+    cfg = EpisodeConfig(object=parse_object(name), strategy="scripted", budget=budget)
     strategy = make_strategy(cfg.strategy)
     checked = 0
     with EpisodeRuntime(cfg) as rt:
