@@ -202,7 +202,7 @@ def measure_sinking(
 #: ``pybullet_default`` is the world before solver settings were chosen (50 iterations,
 #: pybullet's contact ERP); the default world is ``default``.
 #: One step per time step (no sub-steps) unless a row says otherwise.
-_FIXED: dict[str, Any] = {"sub_steps": 0}
+_NO_SUB_STEPS: dict[str, Any] = {"sub_steps": 0}
 _LEGACY: tuple[tuple[str, dict[str, Any]], ...] = (
     ("pybullet_default", {"solver_iterations": 50, "contact_erp": None}),
     ("iterations_100", {"solver_iterations": 100, "contact_erp": None}),
@@ -258,7 +258,7 @@ _LEGACY: tuple[tuple[str, dict[str, Any]], ...] = (
 #: The settings ``explorer bench sinking`` tries: the rows above, then the default
 #: (800 iterations, contact ERP 0.8, 4 sub-steps) and a variant.
 SETTINGS: tuple[tuple[str, dict[str, Any]], ...] = (
-    *((name, {**_FIXED, **fields}) for name, fields in _LEGACY),
+    *((name, {**_NO_SUB_STEPS, **fields}) for name, fields in _LEGACY),
     ("default", {}),
     ("default_all_iterations", {"engine": (("solverResidualThreshold", 0.0),)}),
 )

@@ -313,7 +313,7 @@ class World:
         (ax, ay), lo, hi = self._fq, self._finger_lo, self._finger_hi
         at_stop = not (lo[0] <= ax <= hi[0] and lo[1] <= ay <= hi[1])
         for p in points:
-            other, link, depth = p[2], p[3], -p[8] - self._inflation.get(p[2], 0.0)
+            other, link, depth = p[2], p[3], self._true_depth(p)
             if other not in self._names:
                 continue
             if link in self._sensing:
@@ -332,6 +332,10 @@ class World:
             active.add(key)
         self._active = active
 
+    def _true_depth(self, point: tuple) -> float:
+        """How far [m] a pybullet contact point reaches into the other body's true solid."""
+        return -point[8] - self._inflation.get(point[2], 0.0)
+
     def sensing_contacts(self) -> list[tuple[str, NDArray[np.float64], float]]:
         """Ground truth contacts of the distal link: ``(other, world point [m], depth [m])``.
 
@@ -342,8 +346,7 @@ class World:
         out = []
         for p in pb.getContactPoints(bodyA=self.robot, physicsClientId=self._cid):
             if p[3] in self._sensing and p[2] in self._names:
-                out.append((self._names[p[2]], np.array(p[5]),
-                            -p[8] - self._inflation.get(p[2], 0.0)))
+                out.append((self._names[p[2]], np.array(p[5]), self._true_depth(p)))
         return out
 
     def object_poses(self) -> list[NDArray[np.float64]]:

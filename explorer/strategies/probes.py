@@ -96,6 +96,7 @@ class ProbeExecutor:
                                o.empty_clearance)
         spec = ctx.finger
         self._tip_offset = spec.tip_distance - float(spec.distal_pose[2, 3])
+        self._tip = np.array([0.0, 0.0, self._tip_offset, 1.0])  # in the distal shape frame
         self.v_fast = o.max_velocity or ctx.max_joint_velocity
         self.v_slow = o.approach_velocity or 0.5 * ctx.max_joint_velocity
         self.q_ref = np.asarray(obs.q_arm, dtype=np.float64).copy()
@@ -353,8 +354,7 @@ class ProbeExecutor:
         kin = self.ctx.kinematics
         T_def = kin.link_poses(q, obs.finger_angles)[FingerSpec.DISTAL]
         T_now = distal_pose(kin, q)
-        tip = np.array([0.0, 0.0, self._tip_offset, 1.0])  # in the shape frame
-        T_shift = shifted(T_now, (T_def @ tip - T_now @ tip)[:3])
+        T_shift = shifted(T_now, (T_def @ self._tip - T_now @ self._tip)[:3])
         for T in (T_def, T_shift):
             plan = self._plan_lines(q, [T, self.probe_frame[0]], [False, False])
             if plan is not None:
@@ -378,7 +378,7 @@ class ProbeExecutor:
 
     def _stalled(self, q: NDArray) -> bool:
         """Whether the tip lags its commanded reference by more than ``stall`` [m]."""
-        kin, tip = self.ctx.kinematics, np.array([0.0, 0.0, self._tip_offset, 1.0])
+        kin, tip = self.ctx.kinematics, self._tip
         q_cmd, _ = self._reference.reference(self._clock)
         lag = (distal_pose(kin, q_cmd) @ tip - distal_pose(kin, q) @ tip)[:3]
         return float(np.linalg.norm(lag)) > self.options.stall
