@@ -33,8 +33,9 @@ from sim.world_options import WorldOptions
 #: Observed bound [m] on how far the distal link penetrates an object at the default
 #: settings (800 solver iterations, contact ERP 0.8, 4 sub-steps; ``explorer bench
 #: sinking``) while the deflection is within the joint limits: slow presses and pushes
-#: 0-0.08 mm (0.52 mm as a tip jammed by friction slips); without sub-steps, 120 s
-#: episodes of the shipped strategies up to 0.9 mm, in single-step impacts on edges.
+#: 0-0.08 mm (0.52 mm as a tip jammed by friction slips); without sub-steps, 0.68 mm on
+#: the box's top edge in a single-step impact; with them, 0.069 mm into the true solids
+#: over 100 episodes of the shipped strategies (seed 0, the 25 test objects and shapes).
 #: With pybullet's 50 iterations the tilted push sank up to 7.7 mm. Past the limits the
 #: arm pushes the finger rigidly (an END_STOP_LINK rigid collision) and penetration can
 #: be deeper. The sweeper's margin must cover this tolerance.
