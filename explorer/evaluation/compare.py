@@ -15,6 +15,9 @@ run once with no cost. Written to ``out_dir``:
   soundness violations and median planning time,
 - ``coverage_time.png``: median coverage against simulated time per strategy
   (one panel per object).
+
+A rerun into the same ``out_dir`` resumes: an episode whose folder holds its finished
+files is read back, not run again (as ``explorer batch`` does).
 """
 
 from __future__ import annotations
@@ -124,6 +127,12 @@ def run_compare_task(task: dict[str, Any], out_dir: str) -> dict[str, Any]:
     folder = Path(out_dir) / "episodes" / t.id
     row: dict[str, Any] = {"id": t.id, "object": t.object, "strategy": t.strategy,
                            "cost": t.cost, "seed": t.seed, "noise": t.noise, "label": t.label}
+    finished = _finished(folder)
+    if finished is not None:
+        metrics, curve = finished
+        row.update({k: metrics.get(k) for k in COLUMNS if k in metrics})
+        row.update(status="ok", error="", curve=curve, resumed=True)
+        return row
     try:
         from explorer.evaluation.episodes import run_episode, write_episode
         from explorer.runtime.config import EpisodeConfig, parse_object
@@ -149,6 +158,25 @@ def run_compare_task(task: dict[str, Any], out_dir: str) -> dict[str, Any]:
         row.update(status="failed", error=f"{type(exc).__name__}: {exc}",
                    traceback=traceback.format_exc(), curve=[])
     return row
+
+
+def _finished(folder: Path) -> tuple[dict[str, Any], list[tuple[float, float]]] | None:
+    """The metrics and coverage curve of an episode a previous run finished, or None.
+
+    An episode's files are written all or none (:func:`staged`), so a folder with both
+    ``episode.json`` and ``curve.csv`` is a finished episode of the same task (the
+    folder's name hashes the task).
+    """
+    ep, cv = folder / "episode.json", folder / "curve.csv"
+    if not (ep.is_file() and cv.is_file()):
+        return None
+    try:
+        metrics = json.loads(ep.read_text()).get("metrics", {})
+        lines = cv.read_text().splitlines()[1:]
+        curve = [(float(a), float(b)) for a, b in (ln.split(",") for ln in lines if ln)]
+    except (OSError, ValueError):
+        return None  # unreadable: run it again
+    return metrics, curve
 
 
 def _star(args: tuple[dict[str, Any], str]) -> dict[str, Any]:
@@ -217,7 +245,8 @@ def compare(objects: list[str], strategies: list[str], seeds: list[int], budget:
 
     def done(k: int, row: dict[str, Any]) -> dict[str, Any]:
         if progress is not None:
-            progress(f"[{k}/{len(payloads)}] {row['id']}: {row['status']}")
+            state = "ok (finished by an earlier run)" if row.get("resumed") else row["status"]
+            progress(f"[{k}/{len(payloads)}] {row['id']}: {state}")
         return row
 
     if workers <= 1:

@@ -155,8 +155,8 @@ class EpisodeConfig:
             contact is detected (:class:`explorer.sweeping.sweeper.SweeperOptions`), against
             the unsensed sinking of a force through the compliant joint; None:
             what :data:`BLIND_SINKING_BOUND` needs beyond ``margin``, so that no
-            emptied voxel's *cube* reaches into where the tip may have sunk (1.7 mm
-            without noise; it was 1.2 mm, derived from the voxel-centre test).
+            emptied voxel's *cube* reaches into where the tip may have sunk (0.2 mm
+            without noise, none under ``paper`` noise, whose margin is larger).
         contact_threshold_deg: deflection that means contact [deg].
         friction_cone: largest finger-object friction coefficient assumed by the
             single-contact tests that narrow each new contact set by the direction

@@ -39,11 +39,13 @@ from sim.world import World, WorldOptions
 #: 1.8 mm on the U-channel's rim, 1.1 mm on a 25 mm sphere, where it left 4 unsound
 #: voxels); ``finger_penetration_max_mm`` in the metrics reports it.
 PENETRATION_BOUND = 0.0002
-#: How far [m] the distal link's tip has sunk unsensed into an object, at most, with the
-#: shipped strategies (measured 1.84 mm on the U-channel's rim, 60 s ``scripted``, with
-#: pybullet's default solver; with the stiffer one now, 0.68 mm on the box's top edge,
-#: 0.43 on the L-block: kept at 1.9 until the generated test set has been measured).
-BLIND_SINKING_BOUND = 0.0019
+#: How far [m] the distal link's tip may sink unsensed into an object. It was 1.9 mm with
+#: pybullet's default solver (1.84 mm measured on the U-channel's rim); with the stiff
+#: solver, 4 sub-steps and the stall guard, the deepest true depth of any finger link
+#: over the 100 episodes of 4 strategies on the 25 test shapes (seed 0, 120 s) was
+#: 0.069 mm. Kept at twice :data:`PENETRATION_BOUND`, which the slow soundness test
+#: asserts, for objects nobody measured.
+BLIND_SINKING_BOUND = 0.0004
 #: Stretch [s] over which a held contact's motion is checked (the motion test of
 #: :mod:`explorer.sweeping.contact_model`): short enough that a sliding contact's point of
 #: the finger moves little along the surface's curve, long enough to see motion.

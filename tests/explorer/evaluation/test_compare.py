@@ -76,6 +76,25 @@ def test_tiny_comparison_writes_table_and_plot(tmp_path: Path) -> None:
         assert (tmp_path / "cmp" / "episodes" / r["id"] / "episode.json").is_file()
     assert "| sphere | random |" in Path(files["markdown"]).read_text()
 
+    # a rerun resumes: the finished episodes are read back, not run again (their files
+    # keep their times), and the rows and curves are those of the first run
+    lines: list[str] = []
+    stamps = {r["id"]: (tmp_path / "cmp" / "episodes" / r["id"] / "episode.json").stat().st_mtime_ns
+              for r in out["rows"]}
+    again = compare(["sphere"], ["scripted", "random"], [0], 1.5, tmp_path / "cmp",
+                    progress=lines.append)
+    assert all("finished by an earlier run" in ln for ln in lines) and len(lines) == 2
+    for r0, r1 in zip(out["rows"], again["rows"], strict=True):
+        assert r1["id"] == r0["id"] and r1["coverage"] == r0["coverage"]
+        assert np.allclose(r1["curve"], r0["curve"], atol=5e-4)  # curve.csv: t to 1 ms
+        folder = tmp_path / "cmp" / "episodes" / r0["id"]
+        assert (folder / "episode.json").stat().st_mtime_ns == stamps[r0["id"]]
+    # an episode whose files are incomplete runs again
+    (tmp_path / "cmp" / "episodes" / out["rows"][0]["id"] / "curve.csv").unlink()
+    lines.clear()
+    compare(["sphere"], ["scripted", "random"], [0], 1.5, tmp_path / "cmp", progress=lines.append)
+    assert sum("finished by an earlier run" in ln for ln in lines) == 1
+
 
 def test_noise_presets_are_rows_of_their_own_with_their_own_baseline() -> None:
     from explorer.evaluation.compare import tasks_of
