@@ -105,20 +105,16 @@ def coverage_curve(samples: Sequence[tuple[float, np.ndarray]], placement: dict[
         target: the target volume's corners [m].
         resolution: voxel edge [m].
     """
-    from explorer.evaluation.metrics import coverage
+    from explorer.evaluation.metrics import CoverageScorer
     from explorer.evaluation.solids import placed_solid
-    from explorer.map.voxel_map import State, VoxelMap
+    from explorer.map.voxel_map import Grid
 
     solid = placed_solid(placement)
     if solid is None:
         return []
-    out = []
-    for t, ijk in samples:
-        vmap = VoxelMap.from_bounds(np.asarray(target[0]), np.asarray(target[1]), resolution)
-        if len(ijk):
-            vmap.set_states(ijk, np.full(len(ijk), State.CONTACT, dtype=np.uint8))
-        out.append((float(t), float(coverage(vmap, solid) or 0.0)))
-    return out
+    grid = Grid.from_bounds(np.asarray(target[0]), np.asarray(target[1]), resolution)
+    score = CoverageScorer(grid, solid)
+    return [(float(t), float(score(ijk) or 0.0)) for t, ijk in samples]
 
 
 def run_compare_task(task: dict[str, Any], out_dir: str) -> dict[str, Any]:

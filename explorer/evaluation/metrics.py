@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from explorer.evaluation.solids import Solid, surface_distance, surface_samples, table_solid
 from explorer.evaluation.soundness import cube_soundness_violations, soundness_violations
-from explorer.map.voxel_map import State, VoxelMap
+from explorer.map.voxel_map import Grid, State, VoxelMap
 from planners.edt import distance_to_mask
 
 #: ``coverage_5mm``'s distance [m] from a surface point to a Contact voxel's centre.
@@ -69,6 +69,55 @@ def coverage(
         s[ok] = vmap.states_at(q[ok])
         hit |= s == State.CONTACT
     return float(hit.mean())
+
+
+class CoverageScorer:
+    """:func:`coverage` of many sets of Contact voxels in one grid, against one solid.
+
+    The surface samples and their neighbouring voxels are found once; each call then only
+    looks its Contact voxels up (the compare table scores one set per simulated second).
+    Equal to :func:`coverage` of a map whose Contact voxels are the given ones (tested).
+
+    Args:
+        grid: the map's grid.
+        obj: the solid.
+        table_z, count, seed: as :func:`coverage`.
+    """
+
+    def __init__(self, grid: Grid, obj: Solid, table_z: float | None = 0.0,
+                 count: int = 20000, seed: int = 0) -> None:
+        self.grid = grid
+        pts = surface_samples(obj, count, seed)
+        ijk = grid.index_of(pts)
+        keep = grid.in_grid(ijk)
+        if table_z is not None:
+            keep &= pts[:, 2] > table_z + grid.resolution
+        ijk = ijk[keep]
+        self.samples = len(ijk)
+        offsets = np.array(np.meshgrid(*[[-1, 0, 1]] * 3)).reshape(3, -1).T
+        # for each neighbour offset: which samples have it in the grid, and its key
+        self._lookups = []
+        for o in offsets:
+            q = ijk + o
+            ok = grid.in_grid(q)
+            self._lookups.append((np.flatnonzero(ok), grid.linear(q[ok])))
+        self._mark = np.zeros(int(np.prod(grid.shape)), dtype=bool)
+
+    def __call__(self, contact_ijk: NDArray[np.int64]) -> float | None:
+        """Coverage with Contact voxels ``contact_ijk`` (n, 3); None if no sample counts."""
+        if not self.samples:
+            return None
+        ijk = np.asarray(contact_ijk, dtype=np.int64).reshape(-1, 3)
+        keys = self.grid.linear(ijk[self.grid.in_grid(ijk)])
+        mark = self._mark
+        mark[keys] = True
+        try:
+            hit = np.zeros(self.samples, dtype=bool)
+            for rows, lin in self._lookups:
+                hit[rows] |= mark[lin]
+        finally:
+            mark[keys] = False
+        return float(hit.mean())
 
 
 def coverage_within(vmap: VoxelMap, obj: Solid, states: Sequence[int],

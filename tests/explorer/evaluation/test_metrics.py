@@ -108,3 +108,28 @@ def test_metrics_without_contacts_are_null_not_invented():
     assert m["coverage"] == 0.0 and m["coverage_5mm"] == 0.0
     assert m["soundness_violations"] == 0
     assert m["map_nodes"] == 1
+
+
+@pytest.mark.parametrize("shape", [Box((0.04, 0.03, 0.05)), Sphere(0.03)])
+def test_coverage_scorer_equals_coverage_of_each_contact_set(shape):
+    """The compare table's fast scorer gives :func:`coverage`'s figure, set by set."""
+    from explorer.evaluation.metrics import CoverageScorer
+
+    vmap = VoxelMap.from_bounds([-0.035, -0.04, 0.0], [0.04, 0.04, 0.07], RES)
+    obj = Solid(shape, make_pose(np.eye(3), [0.0, 0.0, 0.025]), "obj")
+    g = vmap.grid
+    score = CoverageScorer(g, obj)
+    rng = np.random.default_rng(3)
+    near = g.index_of(surface_samples(obj, 4000, seed=7))  # on the surface, some off the grid
+    near = near[g.in_grid(near)]
+    corner = np.array([[0, 0, 0], [g.shape[0] - 1, g.shape[1] - 1, g.shape[2] - 1]])
+    figures = []
+    for n in (0, 1, 40, 400, 3000):
+        ijk = np.concatenate([near[rng.choice(len(near), n, replace=False)], corner])
+        fresh = VoxelMap.from_bounds([-0.035, -0.04, 0.0], [0.04, 0.04, 0.07], RES)
+        fresh.set_states(ijk, np.full(len(ijk), State.CONTACT, dtype=np.uint8))
+        expected = coverage(fresh, obj)
+        assert score(ijk) == expected
+        figures.append(expected)
+    assert figures[0] == 0.0 and figures[-1] > 0.5  # the check saw no-contact and rich sets
+    assert score(np.empty((0, 3), np.int64)) == 0.0  # and marks nothing between calls
