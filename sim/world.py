@@ -221,6 +221,14 @@ class World:
         """True when the arm's reference has reached the last commanded waypoint."""
         return self._follower.done(self.time)
 
+    def commanded(self) -> NDArray[np.float64]:
+        """The arm's commanded joint reference [rad] now: the controller's own, not a sensor.
+
+        What the arm was last told to be at (a real Panda reports it as ``q_d``); beside the
+        measured angles it gives the arm's tracking error.
+        """
+        return self._follower.reference(self.time)[0]
+
     @property
     def rigid_collision_count(self) -> int:
         """Number of rigid-collision events since reset (ground truth)."""

@@ -158,6 +158,11 @@ class EpisodeConfig:
             emptied voxel's *cube* reaches into where the tip may have sunk (0.2 mm
             without noise, none under ``paper`` noise, whose margin is larger).
         contact_threshold_deg: deflection that means contact [deg].
+        stall_lag: the second contact channel: a fingertip lagging its commanded
+            position by this much [m] (from the arm's measured angles, the finger
+            straight) means contact (:class:`explorer.sweeping.detector.StallDetector`;
+            a push along the finger the joint cannot see stalls the arm); None: the
+            joint's deflection alone, as the paper.
         friction_cone: largest finger-object friction coefficient assumed by the
             single-contact tests that narrow each new contact set by the direction
             the joint bends and by how the finger moved while the contact held
@@ -181,6 +186,7 @@ class EpisodeConfig:
     span_threshold: float = 0.040
     tip_margin: float | None = None
     contact_threshold_deg: float = 15.0
+    stall_lag: float | None = 0.003
     friction_cone: float | None = 1.0
 
     def __post_init__(self) -> None:
@@ -197,6 +203,11 @@ class EpisodeConfig:
             raise InvalidInputError(
                 f"resolution must be a positive length [m], got {self.resolution!r}"
             )
+        lag = self.stall_lag
+        if lag is not None and not (
+            isinstance(lag, int | float) and np.isfinite(lag) and lag > 0
+        ):
+            raise InvalidInputError(f"stall_lag must be a length > 0 [m] or None, got {lag!r}")
         object.__setattr__(self, "target_prior", check_margin_range(self.target_prior))
         if self.target is not None:
             if len(self.target) != 2:

@@ -23,7 +23,7 @@ from explorer.runtime.config import EpisodeConfig
 from explorer.runtime.prior import TargetPrior, camera_prior, explicit_prior
 from explorer.runtime.strategy import DONE, Strategy, StrategyContext, Tick
 from explorer.sweeping.contact_model import FrictionCone, TorqueReading, finger_torque
-from explorer.sweeping.detector import ContactDetector, DetectorOptions
+from explorer.sweeping.detector import ContactDetector, DetectorOptions, StallDetector
 from explorer.sweeping.sweeper import Sweeper, SweeperOptions
 from robots.kinematics import FingerArmKinematics
 from robots.poses import invert
@@ -162,6 +162,13 @@ class EpisodeRuntime:
             self.detector = ContactDetector(
                 DetectorOptions(threshold=threshold, release=min(np.deg2rad(12.0), threshold))
             )
+            # the arm's tracking error, the second contact channel: the fingertip
+            # (finger straight) is a fixed point of the proximal link's frame
+            self.stall = None if cfg.stall_lag is None else StallDetector(cfg.stall_lag)
+            straight = self.kinematics.link_poses(np.zeros(len(world.arm_lower)))
+            tip = np.array([0.0, 0.0, spec.tip_distance - float(spec.distal_pose[2, 3]), 1.0])
+            self._tip_in_proximal = invert(straight[spec.PROXIMAL]) @ straight[spec.DISTAL] @ tip
+            self._cmd_tip: tuple[tuple[float, ...], NDArray[np.float64]] | None = None
             self.context = StrategyContext(
                 kinematics=self.kinematics,
                 finger=world.spec,
@@ -182,12 +189,27 @@ class EpisodeRuntime:
         """One control tick: step the simulator, then kinematics, detector and sweeper."""
         obs = self.world.step(command)
         poses = self.kinematics.link_poses(obs.q_arm, obs.finger_angles)
-        contact = self.detector.update(obs.finger_angles, obs.t)
+        bent = self.detector.update(obs.finger_angles, obs.t)
+        stalled = False
+        if self.stall is not None:
+            stalled = self.stall.update(self._tip_lag(poses))
+        contact = bent or stalled
         torque = None
         if self.config.friction_cone is not None:
-            torque = self._torque_reading(obs, poses, contact)
+            # the single-contact tests read the joint's torque: only a bent joint has one
+            torque = self._torque_reading(obs, poses, bent)
         update = self.sweeper.update(poses, contact, obs.t, torque)
-        return Tick(obs, contact, update, self.world.path_done)
+        return Tick(obs, contact, update, self.world.path_done, stalled)
+
+    def _tip_lag(self, poses: Mapping[str, NDArray[np.float64]]) -> float:
+        """How far [m] the fingertip (finger straight) is from where the arm was commanded."""
+        q_cmd = self.world.commanded()
+        key = tuple(q_cmd.tolist())
+        if self._cmd_tip is None or self._cmd_tip[0] != key:  # the arm at rest: no new FK
+            T = self.kinematics.link_poses(q_cmd)[self.world.spec.PROXIMAL]
+            self._cmd_tip = (key, T @ self._tip_in_proximal)
+        here = poses[self.world.spec.PROXIMAL] @ self._tip_in_proximal
+        return float(np.linalg.norm((self._cmd_tip[1] - here)[:3]))
 
     def _torque_reading(
         self, obs: Observation, poses: Mapping[str, NDArray[np.float64]], contact: bool

@@ -78,12 +78,16 @@ class Tick:
         in_contact: the detector's flag.
         update: what the sweeper did with this tick.
         path_done: the arm has reached the end of the commanded path.
+        stalled: the arm lags its commanded path (the tracking-error channel, which
+            ``in_contact`` includes): something the joint's deflection does not show
+            holds the finger.
     """
 
     obs: Observation
     in_contact: bool
     update: UpdateResult
     path_done: bool
+    stalled: bool = False
 
 
 #: The options dataclass of a strategy.

@@ -392,7 +392,7 @@ class PlannedStrategy(Strategy[PlannedOptions]):
 
         ``complies``: how often the finger caught on the object during a back-off
         and the arm followed it (``ProbeOptions.strain``); ``stalls``, how often a
-        guarded move stopped on the arm's tracking error (``ProbeOptions.stall``).
+        guarded move stopped on the arm's tracking error (``EpisodeConfig.stall_lag``).
         """
         d = {**super().describe(), "cost": self.cost.describe(), "stats": dict(self.stats)}
         if hasattr(self, "probes"):

@@ -54,12 +54,6 @@ class ProbeOptions(Options):
             deflected one is, unloading the joint) and goes back to the probe's
             start from there.
         comply_limit: how many times one probe may follow the finger so.
-        stall: how far [m] the fingertip (of the arm's measured angles, the finger
-            straight) may lag where the commanded path puts it before a guarded
-            move stops as on a contact: a push along the finger barely bends the
-            joint, but it stops the arm (the tracking error of a real arm's joints
-            is the same proprioception). Free motion lags under 0.4 mm; the arm
-            noise of the ``paper`` preset moves the tip 0.4 mm at most.
     """
 
     tilt: float = 0.5
@@ -83,7 +77,6 @@ class ProbeOptions(Options):
     trailing: bool = True
     touch: float = 0.06
     strain: float = 0.05
-    stall: float = 0.003
     comply_limit: int = 4
 
     def validate(self) -> None:  # noqa: D102
@@ -91,6 +84,6 @@ class ProbeOptions(Options):
         self.require_at_least(0.0, "side", "standoff", "depth", "clearance", "tip_height",
                               "sweep", "backoff", "touch", "empty_clearance",
                               "comply_limit")
-        self.require_positive("strain", "stall")
+        self.require_positive("strain")
         self.require_positive("approach_step", "transfer_step", "clear_step", "max_acceleration")
         self.require_positive("approach_velocity", "max_velocity", optional=True)

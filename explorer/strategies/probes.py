@@ -45,7 +45,7 @@ from explorer.strategies.sites import (
 from explorer.sweeping.sweeper import Sweeper
 from planners.map_view import MapSnapshot
 from robots.finger import FingerSpec, deflection_angle
-from sim.control import JointPath, PathFollower
+from sim.control import JointPath
 from sim.observation import Observation
 
 #: Plans the next probe (its segments), or None when there is none now.
@@ -69,8 +69,8 @@ class ProbeExecutor:
         approach_contacts: contacts detected on approaches since :meth:`reset`.
         complies: times since :meth:`reset` that an unguarded move caught the finger
             on something and the arm followed the finger (``ProbeOptions.strain``).
-        stalls: guarded moves since :meth:`reset` stopped because the tip lagged its
-            commanded reference (``ProbeOptions.stall``) with no contact detected.
+        stalls: guarded moves since :meth:`reset` stopped on a contact the arm's
+            tracking error sensed (``Tick.stalled``; ``EpisodeConfig.stall_lag``).
         probe_frame: ``(start pose, approach direction, roll axis)`` of the last
             probe planned; the back-off and the sweeps after a contact use it.
         q_ref: the arm configuration [rad] the last commanded motion ends at.
@@ -105,8 +105,6 @@ class ProbeExecutor:
         self._defl_now = self._defl0 = self._defl_min = 0.0
         self._complied = 0  # times the running probe followed the finger
         self.complies = self.stalls = 0
-        # the arm's commanded reference, mirrored (the world's follower, fed the same paths)
-        self._reference, self._clock = PathFollower(self.q_ref), float(obs.t)
         self._emptied = 1  # voxels emptied since the map was last read
         self.touched = False
         self.approach_contacts = 0
@@ -373,15 +371,7 @@ class ProbeExecutor:
         self.q_ref = seg.waypoints[-1].copy()
         path = JointPath(seg.waypoints, max_velocity=seg.velocity,
                          max_acceleration=self.options.max_acceleration)
-        self._reference.set_path(path, self._clock, self.ctx.q_lower, self.ctx.q_upper)
         return path
-
-    def _stalled(self, q: NDArray) -> bool:
-        """Whether the tip lags its commanded reference by more than ``stall`` [m]."""
-        kin, tip = self.ctx.kinematics, self._tip
-        q_cmd, _ = self._reference.reference(self._clock)
-        lag = (distal_pose(kin, q_cmd) @ tip - distal_pose(kin, q) @ tip)[:3]
-        return float(np.linalg.norm(lag)) > self.options.stall
 
     def next_command(self, tick: Tick, next_probe: NextProbe,
                      sweeper: Sweeper | None = None) -> JointPath | None:
@@ -392,14 +382,8 @@ class ProbeExecutor:
         """
         self._defl_now = defl = deflection_angle(tick.obs.finger_angles)
         self._emptied += tick.update.emptied
-        self._clock += self.ctx.time_step  # a path sent now starts at the next step
         seg = self._current
         q = np.asarray(tick.obs.q_arm, dtype=np.float64)
-        if seg is not None and seg.guarded and not tick.in_contact and self._stalled(q):
-            # blocked along the finger, where the joint cannot see the push: the arm's
-            # tracking error does (a real arm's proprioception); stop as on a contact
-            self.stalls += 1
-            return self._on_contact(seg, q, tick.obs)
         self._defl_min = min(self._defl_min, defl)
         if (seg is not None and not seg.guarded and seg.kind != "comply" and tick.in_contact
                 and defl > self._defl_min + self.options.strain
@@ -410,6 +394,9 @@ class ProbeExecutor:
             # a sweep stops at the first touch: pressing on would only risk the finger
             return self._on_contact(seg, q, tick.obs)
         if seg is not None and seg.guarded and tick.in_contact:
+            # tick.stalled: blocked where the joint cannot see the push; the arm's
+            # tracking error does (a real arm's proprioception)
+            self.stalls += tick.stalled
             return self._on_contact(seg, q, tick.obs)
         if seg is not None and not tick.path_done:
             return None

@@ -127,7 +127,7 @@ class RandomProbesStrategy(Strategy[RandomProbesOptions]):
 
         ``complies``: how often the finger caught on the object during a back-off
         and the arm followed it (``ProbeOptions.strain``); ``stalls``, how often a
-        guarded move stopped on the arm's tracking error (``ProbeOptions.stall``).
+        guarded move stopped on the arm's tracking error (``EpisodeConfig.stall_lag``).
         """
         d = super().describe()
         if hasattr(self, "probes"):

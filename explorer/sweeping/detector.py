@@ -179,3 +179,46 @@ def fit_rows(t: NDArray[np.float64]) -> tuple[tuple[float, ...], tuple[float, ..
     A = np.stack([np.ones(len(t)), t, 0.5 * t * t], axis=1)
     P = np.linalg.pinv(A)
     return tuple(P[1].tolist()), tuple(P[2].tolist())
+
+
+class StallDetector:
+    """Contact from the arm's tracking error: a second channel beside the joint's deflection.
+
+    A force along the finger, or whose line passes near the compliant joint, bends the
+    joint too little to be seen while the arm pushes on; the arm then lags its commanded
+    path (measured: 0.09 mm median and 0.40 mm at most in free motion, 20 mm while blocked).
+    Fed the fingertip's lag [m] (its position at the commanded arm angles less that at
+    the measured ones, finger straight) each tick, it reports contact from when the lag
+    reaches ``threshold`` until it falls below ``release``.
+
+    Args:
+        threshold: lag [m] that means the arm is blocked (default 3 mm).
+        release: lag [m] below which it is free again (default half the threshold).
+
+    Raises:
+        InvalidInputError: a length not positive and finite, or ``release > threshold``.
+    """
+
+    def __init__(self, threshold: float = 0.003, release: float | None = None) -> None:
+        for name, v in (("threshold", threshold), ("release", release)):
+            if v is None and name == "release":
+                continue
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise InvalidInputError(f"stall {name} must be a length > 0 [m], got {v!r}")
+        rel = 0.5 * threshold if release is None else release
+        if rel > threshold:
+            raise InvalidInputError(
+                f"stall release ({rel} m) must not exceed its threshold ({threshold} m)")
+        self.threshold, self.release = float(threshold), float(rel)
+        self.stalled = False
+        self.lag = 0.0
+
+    def update(self, lag: float) -> bool:
+        """Feed the tip's lag [m] now; returns whether the arm is stalled.
+
+        A lag that is not finite (a dropped reading) leaves the flag as it was.
+        """
+        if math.isfinite(lag):
+            self.lag = float(lag)
+            self.stalled = lag >= self.release if self.stalled else lag >= self.threshold
+        return self.stalled

@@ -133,7 +133,7 @@ def test_following_the_finger_stops_at_comply_limit(kin, limit) -> None:
 def _approach_started(kin) -> tuple[ProbeExecutor, float, PathFollower]:
     """An executor whose guarded approach was just sent, run by an arm that tracks exactly.
 
-    Returns the executor, the time [s] and a mirror of the arm's reference.
+    Returns the executor, the time [s] and the arm's reference.
     """
     ex, plan, q0 = _start(kin)
     plans = [list(plan)]
@@ -150,17 +150,17 @@ def _approach_started(kin) -> tuple[ProbeExecutor, float, PathFollower]:
     return ex, t, ref
 
 
-def test_an_approach_the_arm_cannot_follow_stops_as_on_a_contact(kin) -> None:
+@pytest.mark.parametrize("stalled", [True, False])
+def test_an_approach_stops_on_either_contact_channel_and_counts_stalls(kin, stalled) -> None:
     ex, t, ref = _approach_started(kin)
-    q_blocked, _ = ref.reference(t)
-    out, ticks = None, 0
-    while ticks < 240:  # the arm stays where the approach began: blocked
-        t, ticks = t + 1 / 240, ticks + 1
-        out = ex.next_command(_tick(t, q_blocked, (0.0, 0.0), False), lambda: None)
-        if out is not None:
-            break
-    assert isinstance(out, JointPath) and ex.stalls == 1 and ex.touched
-    assert 1 < ticks < 120  # the tip lagged 3 mm within half a second, not at once
+    q, _ = ref.reference(t)
+    for _ in range(5):  # the approach runs while nothing is sensed
+        t += 1 / 240
+        assert ex.next_command(_tick(t, q, (0.0, 0.0), False), lambda: None) is None
+    tick = Tick(Observation(t + 1 / 240, q, np.zeros(2)), True, QUIET, False, stalled)
+    out = ex.next_command(tick, lambda: None)
+    assert isinstance(out, JointPath) and ex.touched
+    assert ex.stalls == int(stalled)
 
 
 def test_an_approach_the_arm_follows_runs_to_its_end(kin) -> None:

@@ -48,12 +48,6 @@ def test_safe_sound_and_localizes(name: str) -> None:
         # known gap, after the checks above: measured 9 sets, all still open at 60 s,
         # since the probes start from the target volume (honest ground)
         pytest.xfail("u_channel: no contact set localized in 60 s")
-    if name == "l_block" and m["contact_sets_localized"] == 0:
-        # known gap, after the checks above: since a guarded move stops when the arm
-        # stalls (ProbeOptions.stall), the L-block's first probes stop on its top at
-        # 2.6-4.5 deg of deflection, before the detector's 15, and a stall opens no
-        # contact set (measured: none at 60 s; at 120 s 9 localized, 15 stalls)
-        pytest.xfail("l_block: no contact set localized in 60 s")
     assert m["contact_sets_localized"] > 0
     assert m["coverage"] is not None and m["coverage"] > 0.0
 

@@ -188,8 +188,8 @@ def test_in_simulation_every_set_holds_a_true_contact(name: str) -> None:
     from explorer.runtime.config import parse_object
 
     # the probes start from the target volume, 10-40 mm out, and take a while to touch;
-    # on the L-block the first probes stop on the arm's stall, which opens no set (none
-    # in 60 s, 10 contacts in 120 s: measured), so it runs longer
+    # on the L-block the first contacts are the arm's stalls (12 sets in 60 s, measured),
+    # whose sets the model does not narrow (no joint torque), so it runs longer
     budget = 120.0 if name == "l_block" else 60.0
     cfg = EpisodeConfig(object=parse_object(name), strategy="scripted", budget=budget)
     strategy = make_strategy(cfg.strategy)

@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from explorer.exceptions import InvalidInputError
-from explorer.sweeping.detector import ContactDetector, DetectorOptions, deflection_magnitude
+from explorer.sweeping.detector import (
+    ContactDetector,
+    DetectorOptions,
+    StallDetector,
+    deflection_magnitude,
+)
 from sim.record_trace import load_trace
 
 TRACE = Path(__file__).parents[2] / "data" / "snapback_trace.csv"
@@ -101,3 +106,18 @@ def test_cached_fit_agrees_with_least_squares_on_irregular_samples():
         coef, *_ = np.linalg.lstsq(A, np.asarray(mags[-det.options.window :]), rcond=None)
         assert abs(det.rate - coef[1]) <= 1e-6 * max(1.0, abs(coef[1]))
         assert abs(det.acceleration - coef[2]) <= 1e-6 * max(1.0, abs(coef[2]))
+
+
+def test_stall_channel_has_a_threshold_and_a_release():
+    d = StallDetector(0.003)
+    assert d.release == pytest.approx(0.0015)
+    flags = [d.update(lag) for lag in (0.0004, 0.0029, 0.0030, 0.0020, 0.0016, 0.0014, 0.0029)]
+    assert flags == [False, False, True, True, True, False, False]
+    assert d.update(float("nan")) is False and d.lag == pytest.approx(0.0029)  # dropout: kept
+    d.update(0.004)
+    assert d.update(float("inf")) is True  # not finite either: the flag stays
+    for bad in (0.0, -0.001, float("nan"), "3 mm"):
+        with pytest.raises(InvalidInputError, match="stall threshold"):
+            StallDetector(bad)  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="must not exceed"):
+        StallDetector(0.003, release=0.004)
