@@ -197,6 +197,14 @@ def compare(args: argparse.Namespace) -> int:
     from explorer.io.safe_write import check_folder
 
     check_folder(args.out, ("compare.csv", "compare.md", "coverage_time.png"))
+    if args.from_csv:
+        from explorer.evaluation.compare import tabulate
+
+        joined = tabulate(args.from_csv, Path(args.out))
+        print(f"{len(joined['rows'])} episodes from {len(args.from_csv)} tables")
+        for name, path in joined["files"].items():
+            print(f"{name}: {path}")
+        return 0
     result = compare(
         args.objects,
         args.strategies,

@@ -94,6 +94,9 @@ def _compare(sub: Sub) -> None:
     c.add_argument("--noise", nargs="+", default=["none"], metavar="PRESET",
                    help="sensor noise presets, each a set of rows labelled @PRESET "
                    "(default: none)")
+    c.add_argument("--from-csv", nargs="+", default=None, metavar="CSV",
+                   help="run nothing: join the compare.csv tables of earlier runs (parts of "
+                   "one grid run on several machines or days) into --out's table")
     _many_episodes(c, "compare")
     c.set_defaults(func=commands.compare)
 

@@ -54,6 +54,7 @@ COLUMNS = (
     "status",
     "error",
     *HEADLINE_METRICS,
+    "soundness_violations_centre",
     "wall_time_s",
     "real_time_factor",
     "planning_time_p50_s",

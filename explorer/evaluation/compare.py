@@ -257,10 +257,77 @@ def compare(objects: list[str], strategies: list[str], seeds: list[int], budget:
     files = {"csv": out / "compare.csv", "markdown": out / "compare.md",
              "plot": out / "coverage_time.png"}
     _write_csv(rows, files["csv"])
-    text = markdown(summary, budget, seeds)
+    text = markdown(summary, budget, seeds, totals(rows))
     atomic_write(files["markdown"], lambda f: f.write(text.encode()))
     plot(rows, files["plot"])
-    return {"rows": rows, "summary": summary, "files": files}
+    return {"rows": rows, "summary": summary, "totals": totals(rows), "files": files}
+
+
+#: compare.csv's text columns; every other column is a number (empty: None).
+_TEXT_COLUMNS = frozenset({"label", "id", "object", "strategy", "cost", "noise", "status",
+                           "error"})
+#: Its columns of counts.
+_INT_COLUMNS = frozenset({"seed", "soundness_violations", "soundness_violations_centre",
+                          "rigid_collisions", "contacts_detected", "contact_sets_localized",
+                          "false_contacts", "map_nodes", "map_bytes"})
+
+
+def read_rows(paths: Sequence[str | Path]) -> list[dict[str, Any]]:
+    """The rows earlier comparisons wrote to their ``compare.csv``, typed again.
+
+    An episode (its ``id``) in several files is taken from the last one. Raises
+    :class:`~explorer.exceptions.InvalidInputError` for a file that is missing or is not
+    a comparison table.
+    """
+    by_id: dict[str, dict[str, Any]] = {}
+    for path in paths:
+        p = Path(path)
+        if not p.is_file():
+            raise InvalidInputError(f"comparison table {p} does not exist")
+        with open(p, newline="") as f:
+            reader = csv.DictReader(f)
+            need = {"label", "id", "object", "status"}
+            if not need <= set(reader.fieldnames or ()):
+                raise InvalidInputError(
+                    f"{p} is not a comparison table (compare.csv): no {sorted(need)} columns")
+            for k, raw in enumerate(reader, start=2):
+                row: dict[str, Any] = {}
+                for key, text in raw.items():
+                    if key in _TEXT_COLUMNS:
+                        row[key] = text or ""
+                    elif text in ("", None):
+                        row[key] = None
+                    else:
+                        try:
+                            num = float(text)
+                        except ValueError:
+                            raise InvalidInputError(
+                                f"{p} line {k}: column {key!r} is not a number: {text!r}"
+                            ) from None
+                        row[key] = int(num) if key in _INT_COLUMNS else num
+                by_id[row["id"]] = row
+    return list(by_id.values())
+
+
+def tabulate(paths: Sequence[str | Path], out_dir: Path) -> dict[str, Any]:
+    """``compare.csv`` and ``compare.md`` of the rows of earlier comparisons; nothing is run.
+
+    For a comparison split over machines or sessions: each ran part of the grid, and their
+    tables are joined here (no coverage plot: the curves stay in the parts' folders).
+    """
+    rows = read_rows(paths)
+    if not rows:
+        raise InvalidInputError("the comparison tables hold no rows")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    budget = max(float(r.get("sim_time_s") or 0.0) for r in rows)
+    seeds = sorted({int(r["seed"]) for r in rows if r.get("seed") is not None})
+    summary = summarize(rows)
+    files = {"csv": out / "compare.csv", "markdown": out / "compare.md"}
+    _write_csv(rows, files["csv"])
+    text = markdown(summary, budget, seeds, totals(rows))
+    atomic_write(files["markdown"], lambda f: f.write(text.encode()))
+    return {"rows": rows, "summary": summary, "totals": totals(rows), "files": files}
 
 
 def _write_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
@@ -318,6 +385,40 @@ def summarize(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+def totals(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per strategy label over every object and seed: the worst safety and the spread.
+
+    Sums of cube-soundness violations and rigid collisions, the deepest finger
+    penetration, and the median and least ``coverage_5mm``, the median ``coverage`` and
+    ``coverage_5mm_bound``, and the median and largest ``contact_error_p95_mm``.
+    """
+    def vals(rs: list[dict[str, Any]], key: str) -> list[float]:
+        return [float(r[key]) for r in rs if r.get(key) is not None]
+
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault(r["label"], []).append(r)
+    out = []
+    for lab, rs in groups.items():
+        ok = [r for r in rs if r["status"] == "ok"]
+        pen, p95, cov5 = (vals(ok, k) for k in (
+            "finger_penetration_max_mm", "contact_error_p95_mm", "coverage_5mm"))
+        out.append({
+            "label": lab, "episodes": len(rs), "failed": len(rs) - len(ok),
+            "soundness_violations_sum": int(sum(vals(ok, "soundness_violations"))),
+            "soundness_violations_centre_sum": int(sum(vals(ok, "soundness_violations_centre"))),
+            "rigid_collisions_sum": int(sum(vals(ok, "rigid_collisions"))),
+            "finger_penetration_max_mm": max(pen, default=None),
+            "coverage_5mm_median": _median(cov5),
+            "coverage_5mm_min": min(cov5, default=None),
+            "coverage_5mm_bound_median": _median(vals(ok, "coverage_5mm_bound")),
+            "coverage_median": _median(vals(ok, "coverage")),
+            "contact_error_p95_mm_median": _median(p95),
+            "contact_error_p95_mm_max": max(p95, default=None),
+        })
+    return out
+
+
 def _fmt(v: Any, spec: str = ".4f") -> str:
     if v is None:
         return "–"
@@ -326,8 +427,9 @@ def _fmt(v: Any, spec: str = ".4f") -> str:
     return str(v)
 
 
-def markdown(summary: Sequence[dict[str, Any]], budget: float, seeds: Sequence[int]) -> str:
-    """The comparison table in Markdown."""
+def markdown(summary: Sequence[dict[str, Any]], budget: float, seeds: Sequence[int],
+             overall: Sequence[dict[str, Any]] | None = None) -> str:
+    """The comparison table in Markdown; with ``overall`` (:func:`totals`), that table first."""
     head = ("| object | strategy | episodes | coverage (median) | coverage (min) "
             "| x random_probes "
             "| x scripted | localized (median) | rigid collisions (max) "
@@ -335,8 +437,28 @@ def markdown(summary: Sequence[dict[str, Any]], budget: float, seeds: Sequence[i
             "| planning p50 [s] (max) | coverage_5mm (median) | coverage_5mm_bound (median) "
             "| contact error p95 [mm] (median) |\n"
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n")
-    lines = [
-        f"Budget {budget:g} s simulated, seeds {list(seeds)}; medians over seeds.\n\n", head]
+    lines = [f"Budget {budget:g} s simulated, seeds {list(seeds)}.\n\n"]
+    if overall:
+        lines.append(
+            "Every object and seed, per strategy:\n\n"
+            "| strategy | episodes | cube-soundness violations (sum) | centre violations (sum) "
+            "| rigid collisions (sum) | finger penetration [mm] (max) "
+            "| coverage_5mm (median) | coverage_5mm (min) | coverage_5mm_bound (median) "
+            "| coverage (median) | contact error p95 [mm] (median) "
+            "| contact error p95 [mm] (max) |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|\n")
+        for e in overall:
+            lines.append(
+                f"| {e['label']} | {e['episodes']}"
+                f"{' (' + str(e['failed']) + ' failed)' if e['failed'] else ''} "
+                f"| {e['soundness_violations_sum']} | {e['soundness_violations_centre_sum']} "
+                f"| {e['rigid_collisions_sum']} | {_fmt(e['finger_penetration_max_mm'], '.3f')} "
+                f"| {_fmt(e['coverage_5mm_median'])} | {_fmt(e['coverage_5mm_min'])} "
+                f"| {_fmt(e['coverage_5mm_bound_median'])} | {_fmt(e['coverage_median'])} "
+                f"| {_fmt(e['contact_error_p95_mm_median'], '.1f')} "
+                f"| {_fmt(e['contact_error_p95_mm_max'], '.1f')} |\n")
+        lines.append("\nPer object and strategy, medians over seeds:\n\n")
+    lines.append(head)
     for e in summary:
         lines.append(
             f"| {e['object']} | {e['label']} | {e['episodes']}"
@@ -382,5 +504,16 @@ def plot(rows: Sequence[dict[str, Any]], path: Path) -> Path:
     return path
 
 
-__all__ = ["CompareTask", "compare", "coverage_curve", "markdown", "plot", "run_compare_task",
-           "summarize", "tasks_of"]
+__all__ = [
+    "CompareTask",
+    "compare",
+    "coverage_curve",
+    "markdown",
+    "plot",
+    "read_rows",
+    "run_compare_task",
+    "summarize",
+    "tabulate",
+    "tasks_of",
+    "totals",
+]

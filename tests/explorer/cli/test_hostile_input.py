@@ -259,6 +259,14 @@ def test_a_bad_comparison_is_exit_2_and_writes_nothing(tmp_path, argv):
     refused(tmp_path, *COMPARE, *argv, "--out", str(tmp_path / "o"))
 
 
+def test_joining_tables_that_are_not_there_or_not_tables_is_exit_2(tmp_path):
+    (tmp_path / "bad.csv").write_text("a,b\n1,2\n")
+    refused(tmp_path, "compare", "--from-csv", str(tmp_path / "none.csv"), "--out",
+            str(tmp_path / "o"), says="does not exist")
+    refused(tmp_path, "compare", "--from-csv", str(tmp_path / "bad.csv"), "--out",
+            str(tmp_path / "o"), says="not a comparison table")
+
+
 # 7. a plug-in's SystemExit(0) is a failure, said in one line
 QUIT = '''
 from explorer import Strategy

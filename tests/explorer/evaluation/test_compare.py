@@ -45,6 +45,29 @@ def test_summary_medians_and_ratios() -> None:
     assert "| box | planned | 3 | 0.0800 | 0.0600 | 4.00 | 2.00 |" in text
 
 
+def test_totals_per_strategy_over_every_object_and_seed() -> None:
+    from explorer.evaluation.compare import totals
+
+    rows = [_row(o, "planned", s, 0.1, coverage_5mm=c5, soundness_violations=v,
+                 soundness_violations_centre=v, finger_penetration_max_mm=pen,
+                 contact_error_p95_mm=p95, coverage_5mm_bound=c5 + 0.1)
+            for (o, s, c5, v, pen, p95) in [("box", 0, 0.2, 0, 0.01, 3.0),
+                                            ("box", 1, 0.4, 2, 0.05, 9.0),
+                                            ("sphere", 0, 0.3, 1, None, 6.0)]]
+    rows.append({**_row("sphere", "planned", 1, 0.0), "status": "failed"})
+    (t,) = totals(rows)
+    assert t["episodes"] == 4 and t["failed"] == 1
+    assert t["soundness_violations_sum"] == 3 and t["rigid_collisions_sum"] == 0
+    assert t["finger_penetration_max_mm"] == pytest.approx(0.05)
+    assert t["coverage_5mm_median"] == pytest.approx(0.3)
+    assert t["coverage_5mm_min"] == pytest.approx(0.2)
+    assert t["coverage_5mm_bound_median"] == pytest.approx(0.4)
+    assert t["contact_error_p95_mm_median"] == pytest.approx(6.0)
+    assert t["contact_error_p95_mm_max"] == pytest.approx(9.0)
+    text = markdown(summarize(rows), 120.0, [0, 1], [t])
+    assert "| planned | 4 (1 failed) | 3 | 3 | 0 | 0.050 | 0.3000 | 0.2000 |" in text
+
+
 def test_bad_inputs(tmp_path: Path) -> None:
     with pytest.raises(InvalidInputError):
         compare([], ["random"], [0], 1.0, tmp_path)
@@ -94,6 +117,26 @@ def test_tiny_comparison_writes_table_and_plot(tmp_path: Path) -> None:
     lines.clear()
     compare(["sphere"], ["scripted", "random"], [0], 1.5, tmp_path / "cmp", progress=lines.append)
     assert sum("finished by an earlier run" in ln for ln in lines) == 1
+
+    # tables of parts of a grid join into the table of the whole: split the rows in two
+    from explorer.evaluation.compare import tabulate
+
+    text = Path(files["csv"]).read_text().splitlines(keepends=True)
+    head, body = text[0], text[1:]
+    parts = []
+    for k, chunk in enumerate((body[:1], body[1:])):
+        parts.append(tmp_path / f"part{k}.csv")
+        parts[-1].write_text(head + "".join(chunk))
+    joined = tabulate(parts, tmp_path / "joined")
+    assert Path(joined["files"]["csv"]).read_text() == Path(files["csv"]).read_text()
+    whole = Path(files["markdown"]).read_text()
+    assert Path(joined["files"]["markdown"]).read_text() == whole
+    assert "| scripted | 1 | 0 | 0 | 0 |" in whole  # the per-strategy totals
+    with pytest.raises(InvalidInputError, match="does not exist"):
+        tabulate([tmp_path / "nothing.csv"], tmp_path / "joined")
+    (tmp_path / "bad.csv").write_text("a,b\n1,2\n")
+    with pytest.raises(InvalidInputError, match="not a comparison table"):
+        tabulate([tmp_path / "bad.csv"], tmp_path / "joined")
 
 
 def test_noise_presets_are_rows_of_their_own_with_their_own_baseline() -> None:
