@@ -54,6 +54,45 @@ class JointPath:
             object.__setattr__(self, name, v)
 
 
+@dataclass(frozen=True, eq=False)
+class JointSetpoint:
+    """Command: a streamed reference, one per control tick (as a real Panda takes at 1 kHz).
+
+    The arm's position motors track ``q`` [rad], with feed-forward velocity ``qd``
+    [rad/s] over the next control tick; then the reference holds at ``q`` (at rest)
+    until the next command. A closed-loop controller sends one each tick; unlike a
+    :class:`JointPath`, nothing starts from rest.
+
+    Attributes:
+        q: arm configuration (7,) [rad].
+        qd: joint velocities (7,) [rad/s] (default zero).
+        max_velocity: per-joint speed limit [rad/s]: ``qd`` and the step from the
+            reference now to ``q`` (per control tick) must keep under it.
+    """
+
+    q: NDArray[np.float64] = field(repr=False)
+    qd: NDArray[np.float64] = field(default_factory=lambda: np.zeros(7), repr=False)
+    max_velocity: float = DEFAULT_MAX_VELOCITY
+
+    def __post_init__(self) -> None:
+        for name in ("q", "qd"):
+            v = getattr(self, name)
+            a = np.array(v, dtype=np.float64, copy=True)
+            if a.shape != (7,) or not np.all(np.isfinite(a)):
+                raise CommandError(f"setpoint {name} must be 7 finite numbers, got {a.shape}")
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+        v = float(self.max_velocity)
+        if not math.isfinite(v) or v <= 0.0:
+            raise CommandError(f"max_velocity must be positive and finite, got {v!r}")
+        object.__setattr__(self, "max_velocity", v)
+        fast = np.flatnonzero(np.abs(self.qd) > v * (1.0 + 1e-9))
+        if len(fast):
+            j = int(fast[0])
+            raise CommandError(f"setpoint joint {j + 1} velocity {self.qd[j]:.4g} rad/s "
+                               f"exceeds max_velocity {v:.4g}")
+
+
 @dataclass(frozen=True)
 class _Segment:
     start: NDArray[np.float64]
@@ -85,6 +124,8 @@ class PathFollower:
 
     def __init__(self, q_start: ArrayLike) -> None:
         self._hold = np.array(q_start, dtype=np.float64)
+        self._hold_qd = [0.0] * len(self._hold)  # a streamed setpoint's velocity
+        self._stream_until = -math.inf  # ... until this time [s]
         self._segments: list[_Segment] = []
         self._end_time = 0.0
         self._current = 0  # index of the segment found last (time mostly moves forward)
@@ -107,7 +148,36 @@ class PathFollower:
             self._segments.append(seg)
             start, t0 = end.copy(), t0 + seg.t_total
         self._hold = start
+        self._stream_until = -math.inf
         self._end_time = t0
+        self._current = 0
+
+    def set_setpoint(self, sp: JointSetpoint, t: float, dt: float, lower: NDArray,
+                     upper: NDArray) -> None:
+        """Hold the streamed reference ``sp`` from time ``t`` [s] (control tick ``dt`` [s]).
+
+        Raises:
+            CommandError: ``q`` outside the joint limits, or farther from the reference
+                now than ``max_velocity`` allows in one tick (a jump the arm would take
+                as a blow).
+        """
+        q = sp.q
+        bad = np.flatnonzero((q < lower - 1e-9) | (q > upper + 1e-9))
+        if len(bad):
+            j = int(bad[0])
+            raise CommandError(f"setpoint joint {j + 1} = {q[j]:.4g} rad is outside "
+                               f"[{lower[j]:.4g}, {upper[j]:.4g}]")
+        now, _ = self.reference(t)
+        step = np.abs(q - now)
+        j = int(np.argmax(step))
+        if step[j] > sp.max_velocity * dt * (1.0 + 1e-6) + 1e-12:
+            raise CommandError(f"setpoint joint {j + 1} jumps {step[j]:.4g} rad in one "
+                               f"{dt:.4g} s tick (max_velocity {sp.max_velocity:.4g} rad/s)")
+        self._segments = []
+        self._hold = q.copy()
+        self._hold_qd = sp.qd.tolist()
+        self._stream_until = t + dt * (1.0 + 1e-6)
+        self._end_time = t
         self._current = 0
 
     def done(self, t: float) -> bool:
@@ -134,6 +204,8 @@ class PathFollower:
                 s, sd = _profile(seg, t - seg.t0)
                 return ([q + s * dq for q, dq in zip(seg.start_list, seg.delta_list, strict=True)],
                         [sd * dq for dq in seg.delta_list])
+        if t <= self._stream_until:
+            return self._hold.tolist(), list(self._hold_qd)
         return self._hold.tolist(), [0.0] * len(self._hold)
 
 

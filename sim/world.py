@@ -24,7 +24,7 @@ import pybullet as pb
 from numpy.typing import NDArray
 
 from robots.urdf import ARM_JOINTS, KNUCKLE_LINK, panda_finger_urdf
-from sim.control import JointPath, PathFollower
+from sim.control import JointPath, JointSetpoint, PathFollower
 from sim.noise import UniformStream
 from sim.objects import PlacedObject, check_clear_of, collision_margin, create_object
 from sim.observation import Observation
@@ -234,13 +234,17 @@ class World:
         """Number of rigid-collision events since reset (ground truth)."""
         return len(self.rigid_collisions)
 
-    def step(self, command: JointPath | None = None) -> Observation:
+    def step(self, command: JointPath | JointSetpoint | None = None) -> Observation:
         """Advance one time step; a ``command`` replaces the path being followed.
 
-        Returns the latest sensor reading (held between samples and on dropouts).
+        A :class:`~sim.control.JointSetpoint` streams the reference instead (one per
+        tick, from a closed-loop controller). Returns the latest sensor reading (held
+        between samples and on dropouts).
         """
         cid, dt, robot = self._cid, self._dt, self.robot
-        if command is not None:
+        if isinstance(command, JointSetpoint):
+            self._follower.set_setpoint(command, self.time, dt, self.arm_lower, self.arm_upper)
+        elif command is not None:
             self._follower.set_path(command, self.time, self.arm_lower, self.arm_upper)
         q_ref, qd_ref = self._follower.reference_lists(self._steps * dt + dt)
         pb.setJointMotorControlArray(

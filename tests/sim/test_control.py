@@ -24,3 +24,40 @@ def test_resumed_segment_search_matches_a_fresh_one_in_any_time_order():
         assert (q.tolist(), qd.tolist()) == _fresh(t)
         assert np.all(np.abs(qd) <= 0.3 + 1e-12)
     assert follower.reference(100.0)[0].tolist() == Q0.tolist()
+
+
+def test_a_setpoint_streams_its_velocity_for_one_tick_then_holds() -> None:
+    from sim.control import JointSetpoint
+
+    dt = 1 / 240
+    follower = PathFollower(Q0)
+    qd = np.full(7, 0.1)
+    follower.set_setpoint(JointSetpoint(Q0 + qd * dt, qd), 0.0, dt, LO, HI)
+    q, v = follower.reference(dt)  # the step the command was sent for
+    assert np.allclose(q, Q0 + qd * dt) and np.allclose(v, qd)
+    q, v = follower.reference(2 * dt)  # no new command: at rest there
+    assert np.allclose(q, Q0 + qd * dt) and not v.any()
+    assert follower.done(dt)
+    # a path after a stream starts from the streamed reference
+    follower.set_path(JointPath(Q0), 2 * dt, LO, HI)
+    assert np.allclose(follower.reference(2 * dt)[0], Q0 + qd * dt)
+
+
+def test_bad_setpoints_are_rejected() -> None:
+    import pytest
+
+    from sim.control import JointSetpoint
+    from sim.exceptions import CommandError
+
+    with pytest.raises(CommandError, match="7 finite"):
+        JointSetpoint(np.zeros(6))
+    with pytest.raises(CommandError, match="7 finite"):
+        JointSetpoint(Q0, np.full(7, np.nan))
+    with pytest.raises(CommandError, match="exceeds max_velocity"):
+        JointSetpoint(Q0, np.full(7, 0.5), max_velocity=0.3)
+    follower = PathFollower(Q0)
+    with pytest.raises(CommandError, match="jumps"):  # 0.01 rad in a 1/240 s tick: 2.4 rad/s
+        follower.set_setpoint(JointSetpoint(Q0 + 0.01), 0.0, 1 / 240, LO, HI)
+    with pytest.raises(CommandError, match="outside"):
+        follower.set_setpoint(JointSetpoint(np.clip(Q0, -2.0, 2.0)), 0.0, 1 / 240,
+                              np.full(7, -1.0), np.full(7, 1.0))

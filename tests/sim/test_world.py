@@ -313,3 +313,28 @@ def test_the_simulated_finger_is_its_box_with_edges_rounded_by_the_spec_edge_rad
             pb.removeBody(body, physicsClientId=cid)
     finally:
         w.close()
+
+
+def test_a_streamed_reference_is_tracked_without_stopping():
+    """One setpoint per tick along a joint ramp: the arm moves at the streamed speed.
+
+    The whole way, that is: a JointPath re-sent each tick would start every segment from rest.
+    """
+    from sim.control import JointSetpoint
+
+    with World() as world:
+        dt, qd = world.options.time_step, np.array([0.0, 0.1, 0.0, -0.1, 0.0, 0.1, 0.0])
+        q = np.array(Q0)
+        lags, speeds = [], []
+        prev = world.true_state()[0]
+        for k in range(240):
+            q = q + qd * dt
+            world.step(JointSetpoint(q, qd))
+            now = world.true_state()[0]
+            if k >= 60:  # after the first quarter second
+                lags.append(float(np.max(np.abs(now - q))))
+                speeds.append(float(np.max(np.abs(now - prev))) / dt)
+            prev = now
+        assert max(lags) < 0.002  # rad
+        assert min(speeds) > 0.09 and max(speeds) < 0.11
+        assert np.allclose(world.commanded(), q)
