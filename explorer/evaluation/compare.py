@@ -388,7 +388,8 @@ def summarize(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 def totals(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     """Per strategy label over every object and seed: the worst safety and the spread.
 
-    Sums of cube-soundness violations and rigid collisions, the deepest finger
+    Sums of cube-soundness violations (and centre ones) and rigid collisions (None where
+    no row has the column: a table from before it was written), the deepest finger
     penetration, and the median and least ``coverage_5mm``, the median ``coverage`` and
     ``coverage_5mm_bound``, and the median and largest ``contact_error_p95_mm``.
     """
@@ -405,9 +406,8 @@ def totals(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
             "finger_penetration_max_mm", "contact_error_p95_mm", "coverage_5mm"))
         out.append({
             "label": lab, "episodes": len(rs), "failed": len(rs) - len(ok),
-            "soundness_violations_sum": int(sum(vals(ok, "soundness_violations"))),
-            "soundness_violations_centre_sum": int(sum(vals(ok, "soundness_violations_centre"))),
-            "rigid_collisions_sum": int(sum(vals(ok, "rigid_collisions"))),
+            **{f"{k}_sum": (int(sum(v)) if (v := vals(ok, k)) else None) for k in (
+                "soundness_violations", "soundness_violations_centre", "rigid_collisions")},
             "finger_penetration_max_mm": max(pen, default=None),
             "coverage_5mm_median": _median(cov5),
             "coverage_5mm_min": min(cov5, default=None),
@@ -451,8 +451,10 @@ def markdown(summary: Sequence[dict[str, Any]], budget: float, seeds: Sequence[i
             lines.append(
                 f"| {e['label']} | {e['episodes']}"
                 f"{' (' + str(e['failed']) + ' failed)' if e['failed'] else ''} "
-                f"| {e['soundness_violations_sum']} | {e['soundness_violations_centre_sum']} "
-                f"| {e['rigid_collisions_sum']} | {_fmt(e['finger_penetration_max_mm'], '.3f')} "
+                f"| {_fmt(e['soundness_violations_sum'])} "
+                f"| {_fmt(e['soundness_violations_centre_sum'])} "
+                f"| {_fmt(e['rigid_collisions_sum'])} "
+                f"| {_fmt(e['finger_penetration_max_mm'], '.3f')} "
                 f"| {_fmt(e['coverage_5mm_median'])} | {_fmt(e['coverage_5mm_min'])} "
                 f"| {_fmt(e['coverage_5mm_bound_median'])} | {_fmt(e['coverage_median'])} "
                 f"| {_fmt(e['contact_error_p95_mm_median'], '.1f')} "
