@@ -16,7 +16,10 @@ to estimate its rate and acceleration, and applies:
 - snap-back when, in contact, the magnitude falls while its acceleration
   exceeds ``snapback_acceleration`` (or it falls faster than ``snapback_rate``):
   contact ends at once, and the detector stays off until the magnitude has
-  fallen below ``release``.
+  fallen below ``release``, or until it holds still at or above ``threshold``
+  (rate under ``steady_rate``, acceleration under ``snapback_acceleration``): a
+  finger held bent is in contact, whatever shook it (a stroke's stick-slip looks
+  like the start of a snap-back, and the stroke goes on pressing).
 """
 
 from __future__ import annotations
@@ -62,6 +65,9 @@ class DetectorOptions:
         snapback_rate: a deflection falling faster than this [rad/s] is a snap-back
             too (the hand moves far slower; a free finger falls at ~20 rad/s).
         window: samples in the least-squares fit of rate and acceleration (>= 3).
+        steady_rate: after a snap-back, a magnitude at or above ``threshold`` changing
+            slower than this [rad/s] (and not accelerating as a snap-back does) is a
+            held contact again.
     """
 
     threshold: float = float(np.deg2rad(15.0))
@@ -69,9 +75,11 @@ class DetectorOptions:
     snapback_acceleration: float = 600.0
     snapback_rate: float = 6.0
     window: int = 5
+    steady_rate: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ("threshold", "release", "snapback_acceleration", "snapback_rate"):
+        for name in ("threshold", "release", "snapback_acceleration", "snapback_rate",
+                     "steady_rate"):
             v = getattr(self, name)
             if not np.isfinite(v) or v <= 0:
                 raise InvalidInputError(f"DetectorOptions.{name} must be > 0, got {v!r}")
@@ -144,6 +152,10 @@ class ContactDetector:
         elif self.snapping_back:
             if m < o.release:
                 self.snapping_back = False
+            elif (m >= o.threshold and abs(self.rate) < o.steady_rate
+                  and abs(self.acceleration) < o.snapback_acceleration):
+                self.snapping_back = False  # held bent: a contact after all
+                self.in_contact = True
         elif m >= o.threshold:
             self.in_contact = True
         return self.in_contact

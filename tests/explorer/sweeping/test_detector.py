@@ -39,6 +39,26 @@ def test_recorded_snapback_is_not_read_as_contact():
     assert np.any(_run(plain, t, angles) & snap)
 
 
+def test_a_finger_held_bent_after_a_jolt_is_in_contact_again():
+    """Contact resumes once a deflection held past the threshold is steady again.
+
+    A stroke held at 20 deg slips once (a fast 14-deg dip, read as a snap-back) and holds
+    20 deg again, never falling under the release level.
+    """
+    t = np.arange(0.0, 1.0, 1 / 240)
+    held = np.full(len(t), np.deg2rad(20.0))
+    dip = (t >= 0.3) & (t < 0.32)
+    held[dip] = np.deg2rad(20.0) - np.deg2rad(14.0) * np.sin(np.pi * (t[dip] - 0.3) / 0.02)
+    angles = np.stack([held, np.zeros_like(t)], axis=1)
+    det = ContactDetector()
+    flags = _run(det, t, angles)
+    assert det.snapbacks == 1  # the dip was read as a snap-back ...
+    off = np.flatnonzero(~flags[t > 0.1]) / 240 + 0.1 + 1 / 240
+    assert len(off) and off.min() >= 0.3 and off.max() < 0.4  # ... for well under 0.1 s
+    assert flags[-1]
+    # (a real snap-back is not held still: test_recorded_snapback_is_not_read_as_contact)
+
+
 def test_threshold_with_hysteresis_under_noise():
     rng = np.random.default_rng(0)
     t = np.arange(0, 4, 1 / 240)
