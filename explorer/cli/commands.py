@@ -198,7 +198,7 @@ def compare(args: argparse.Namespace) -> int:
 
     check_folder(args.out, ("compare.csv", "compare.md", "coverage_time.png"))
     if args.from_csv:
-        from explorer.evaluation.compare import tabulate
+        from explorer.evaluation.tables import tabulate
 
         joined = tabulate(args.from_csv, Path(args.out))
         print(f"{len(joined['rows'])} episodes from {len(args.from_csv)} tables")

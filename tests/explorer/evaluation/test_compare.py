@@ -46,7 +46,7 @@ def test_summary_medians_and_ratios() -> None:
 
 
 def test_totals_per_strategy_over_every_object_and_seed() -> None:
-    from explorer.evaluation.compare import totals
+    from explorer.evaluation.tables import totals
 
     rows = [_row(o, "planned", s, 0.1, coverage_5mm=c5, soundness_violations=v,
                  soundness_violations_centre=v, finger_penetration_max_mm=pen,
@@ -119,7 +119,7 @@ def test_tiny_comparison_writes_table_and_plot(tmp_path: Path) -> None:
     assert sum("finished by an earlier run" in ln for ln in lines) == 1
 
     # tables of parts of a grid join into the table of the whole: split the rows in two
-    from explorer.evaluation.compare import tabulate
+    from explorer.evaluation.tables import tabulate
 
     text = Path(files["csv"]).read_text().splitlines(keepends=True)
     head, body = text[0], text[1:]
