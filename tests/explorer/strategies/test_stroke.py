@@ -1,0 +1,101 @@
+"""A closed-loop pad stroke on the box top: the deflection held, the contact kept, slow force."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from explorer.exceptions import InvalidInputError
+from explorer.runtime.config import EpisodeConfig
+from explorer.runtime.episode import EpisodeRuntime
+from explorer.strategies.stroke import StrokeController, StrokeOptions
+from robots.finger import deflection_angle
+from robots.kinematics import READY_Q
+from robots.poses import make_pose, rotation_about
+from sim.control import JointPath
+
+BOX = {"kind": "box", "size": [0.06, 0.04, 0.08], "position": [0.5, 0.0]}  # top at z = 0.08
+TARGET = ((0.44, -0.05, 0.0), (0.56, 0.05, 0.11))
+
+
+def stroke_on_the_box_top(speed: float, length: float = 0.04) -> dict:
+    """Touch the top at x = 0.48 with the finger tilted 0.35 rad (tip trailing), then stroke +x.
+
+    Per tick: time, deflection, contact flag, the finger base's x.
+    """
+    cfg = EpisodeConfig(object=BOX, target=TARGET)
+    with EpisodeRuntime(cfg) as rt:
+        kin, spec = rt.kinematics, rt.world.spec
+        R = np.diag([1.0, -1.0, -1.0]) @ rotation_about([0.0, 1.0, 0.0], -0.35)
+        beyond = spec.tip_distance - float(spec.distal_pose[2, 3])
+
+        def arm_at(z_tip: float, seed: np.ndarray) -> np.ndarray:
+            T = make_pose(R, np.array([0.48, 0.0, z_tip]) - R[:, 2] * beyond)
+            r = kin.ik(spec.DISTAL, T, seed)
+            assert r.success
+            return r.q
+
+        q_above = arm_at(0.090, np.array(READY_Q))
+        tick = rt.tick(JointPath(np.array([q_above]), max_velocity=0.5))
+        while not tick.path_done:
+            tick = rt.tick()
+        tick = rt.tick(JointPath(np.array([arm_at(0.070, q_above)]), max_velocity=0.03))
+        while not tick.in_contact:
+            tick = rt.tick()
+        # the arm lags its reference at a touch: bring the reference back to the arm
+        tick = rt.tick(JointPath(np.array([np.array(tick.obs.q_arm)]), max_velocity=0.05))
+        while not tick.path_done:
+            tick = rt.tick()
+        stroke = StrokeController(kin, rt.options.time_step, rt.world.arm_lower,
+                                  rt.world.arm_upper, StrokeOptions(speed=speed))
+        stroke.start(rt.world.commanded(), [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], length)
+        t0, sets0, rows = tick.obs.t, len(rt.sweeper.sets), []
+        while (cmd := stroke.step(tick.obs.finger_angles)) is not None:
+            tick = rt.tick(cmd)
+            base = kin.link_poses(tick.obs.q_arm)[spec.PROXIMAL][:3, 3]
+            rows.append((tick.obs.t - t0, deflection_angle(tick.obs.finger_angles),
+                         float(tick.in_contact), base[0]))
+            assert tick.obs.t - t0 < 10.0
+        return {"rows": np.array(rows), "sets": len(rt.sweeper.sets) - sets0,
+                "penetration": rt.world.max_sensing_penetration,
+                "rigid": rt.world.rigid_collision_count, "travelled": stroke.travelled}
+
+
+@pytest.mark.parametrize("speed", [0.015, 0.03])
+def test_a_stroke_holds_the_deflection_and_the_contact_at_speed(speed) -> None:
+    """The deflection stays near ``hold`` once settled (0.8 s), the contact never drops.
+
+    Measured: 19.9 +- 0.2 deg at 15 mm/s and 19.6 +- 0.3 deg at 30 mm/s, contact on every
+    settled tick, 0.02 mm into the box.
+    """
+    r = stroke_on_the_box_top(speed)
+    a = r["rows"]
+    settled = a[a[:, 0] > 0.8]
+    assert len(settled) > 100
+    hold = StrokeOptions().hold
+    assert abs(settled[:, 1].mean() - hold) < np.deg2rad(1.0)
+    assert settled[:, 1].min() > np.deg2rad(17.0) and settled[:, 1].max() < np.deg2rad(25.0)
+    assert settled[:, 2].all()  # the contact flag never dropped
+    base_speed = np.polyfit(settled[:, 0], settled[:, 3], 1)[0]
+    assert base_speed == pytest.approx(speed, rel=0.05)
+    assert r["travelled"] == pytest.approx(0.04, abs=0.001)
+    assert r["penetration"] <= 0.0002 and r["rigid"] == 0
+    assert r["sets"] >= 5  # the sweeper reopens sets as the contact moves
+
+
+def test_bad_strokes_are_refused() -> None:
+    from robots.kinematics import FingerArmKinematics
+
+    kin = FingerArmKinematics()
+    c = StrokeController(kin, 1 / 240, kin.lower, kin.upper)
+    q = np.array(READY_Q)
+    assert c.step(np.zeros(2)) is None  # nothing started
+    for d, n, length, says in [([1, 0, 0], [0, 0, 0], 0.01, "normal"),
+                               ([0, 0, 2], [0, 0, 1], 0.01, "direction"),
+                               ([1, 0, 0], [0, 0, 1], 0.0, "length")]:
+        with pytest.raises(InvalidInputError, match=says):
+            c.start(q, d, n, length)
+    with pytest.raises(InvalidInputError, match="hold"):
+        StrokeOptions(hold=0.6)
+    with pytest.raises(InvalidInputError, match="speed"):
+        StrokeOptions(speed=-0.01)
