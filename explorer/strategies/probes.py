@@ -52,6 +52,13 @@ from sim.observation import Observation
 NextProbe = Callable[[], list[Segment] | None]
 
 
+#: How far [rad] past a joint limit a waypoint may lie and be moved onto it: the arm's
+#: readings, where a motion starts, are the true angle plus noise (the ``paper`` preset
+#: bounds it by 1e-4 rad), and the arm may rest on a limit. Farther out is a planning
+#: error, left for the world to refuse.
+READING_SLACK = 1e-3
+
+
 class ProbeExecutor:
     """Plans guarded probes and runs them tick by tick (see the module doc).
 
@@ -367,6 +374,14 @@ class ProbeExecutor:
         self._defl_min = self._defl_now
         if seg.guarded:
             self._defl0 = self._defl_now
+        # a motion that starts from the arm's readings may start a reading's noise past
+        # a joint limit, where the arm cannot be: start it on the limit instead
+        lo, hi = self.ctx.q_lower, self.ctx.q_upper
+        w = seg.waypoints
+        if np.any(w < lo) or np.any(w > hi):
+            near = (w >= lo - READING_SLACK) & (w <= hi + READING_SLACK)
+            if near.all():
+                seg.waypoints = np.clip(w, lo, hi)
         self._current = seg
         self.q_ref = seg.waypoints[-1].copy()
         path = JointPath(seg.waypoints, max_velocity=seg.velocity,

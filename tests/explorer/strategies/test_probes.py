@@ -176,3 +176,23 @@ def test_an_approach_the_arm_follows_runs_to_its_end(kin) -> None:
     else:
         pytest.fail("the approach never ended")
     assert ex.stalls == 0 and not ex.touched
+
+
+@pytest.mark.parametrize("past, clipped", [(5e-5, True), (0.01, False)])
+def test_a_motion_from_a_noisy_reading_past_a_joint_limit_starts_on_the_limit(
+        kin, past, clipped) -> None:
+    ex, plan, q0 = _start(kin)
+    plans = [list(plan)]
+    ex.next_command(_tick(0.0, q0, (0.0, 0.0), False, done=True),
+                    lambda: plans.pop() if plans else None)
+    for _ in range(len(plan) - 1):
+        ex.next_command(_tick(0.1, q0, (0.0, 0.0), False, done=True), lambda: None)
+    q = plan[-1].waypoints[len(plan[-1].waypoints) // 3].copy()
+    q[6] = kin.lower[6] - past  # the reading of an arm resting on joint 7's limit
+    back = ex.next_command(_tick(0.2, q, (0.26, 0.0), True), lambda: None)
+    assert isinstance(back, JointPath)
+    inside = bool(np.all(back.waypoints >= kin.lower) and np.all(back.waypoints <= kin.upper))
+    assert inside == clipped
+    if clipped:
+        assert back.waypoints[0][6] == kin.lower[6]
+        PathFollower(q0).set_path(back, 0.0, kin.lower, kin.upper)  # the world takes it
