@@ -1,6 +1,7 @@
 """Must hold for every cost function; registry, CLI spec and validation."""
 
 import hashlib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -182,9 +183,20 @@ def _sha256(a: np.ndarray) -> str:
     return hashlib.sha256(np.ascontiguousarray(a, dtype="<f8").tobytes()).hexdigest()
 
 
+#: The recorded batch's q itself (its digest is ``_RECORDED_SHA256["q"]``). The batch is
+#: built from IK solutions, and IK solves with LAPACK, whose OpenBLAS kernel is chosen by
+#: the CPU: on an AVX-512 machine the rebuilt q differs from the AVX2 recording in the last
+#: bit (8.9e-16 rad at most, measured; OPENBLAS_CORETYPE=Haswell gives the recorded bits).
+#: The costs are bit-identical on the recorded q on both; so they are checked on it.
+_RECORDED_Q = Path(__file__).parents[1] / "data" / "recorded_cost_batch_q.npy"
+
+
 def test_densities_are_bit_identical_to_the_recorded_ones(planner, context):
     """Every built-in cost gives, to the bit, the densities recorded before the refactor."""
-    batch = _recorded_batch(planner, context)
+    q = np.load(_RECORDED_Q)
+    rebuilt = _recorded_batch(planner, context).q
+    assert np.abs(rebuilt - q).max() <= 1e-12  # the batch has not moved (IK, the finger)
+    batch = StateBatch(q, context)
     got = {"q": _sha256(batch.q)}
     for spec in list(_RECORDED_SHA256)[1:]:
         cost = parse_cost(spec) if "=" in spec else make_cost(spec)
