@@ -62,3 +62,15 @@ OBJECTS: dict[str, Shape] = {
     "l_block": l_block(0.06, 0.06, 0.025, 0.05),
     "u_channel": u_channel(0.07, 0.05, 0.015, 0.05),
 }
+
+
+def arm_with_tip_at(kin, R: np.ndarray, tip, seed: np.ndarray) -> np.ndarray:
+    """Arm angles [rad] that hold the straight finger with its tip face's centre at ``tip`` [m].
+
+    ``R`` is the distal shape frame's orientation (its +z runs to the tip).
+    """
+    spec = kin.spec
+    beyond = spec.tip_distance - float(spec.distal_pose[2, 3])
+    r = kin.ik(spec.DISTAL, make_pose(R, np.asarray(tip, dtype=float) - R[:, 2] * beyond), seed)
+    assert r.success
+    return r.q

@@ -13,8 +13,8 @@ import pytest
 from explorer.runtime.config import EpisodeConfig
 from explorer.runtime.episode import EpisodeRuntime
 from robots.kinematics import READY_Q
-from robots.poses import make_pose
 from sim.control import JointPath
+from tests.explorer.helpers import arm_with_tip_at
 
 BOX = {"kind": "box", "size": [0.06, 0.04, 0.08], "position": [0.5, 0.0]}  # top at z = 0.08
 TARGET = ((0.44, -0.05, 0.0), (0.56, 0.05, 0.11))
@@ -24,14 +24,11 @@ def _push(stall_lag: float | None) -> dict:
     """Go 8 mm above the top, tip down, then press 10 mm into it at 0.05 rad/s."""
     cfg = EpisodeConfig(object=BOX, target=TARGET, stall_lag=stall_lag)
     with EpisodeRuntime(cfg) as rt:
-        kin, spec = rt.kinematics, rt.world.spec
+        kin = rt.kinematics
         down = np.diag([1.0, -1.0, -1.0])  # the distal link's +z (to the tip) along world -z
-        beyond = spec.tip_distance - float(spec.distal_pose[2, 3])
 
         def arm_at(z_tip: float, seed: np.ndarray) -> np.ndarray:
-            r = kin.ik(spec.DISTAL, make_pose(down, [0.5, 0.0, z_tip + beyond]), seed)
-            assert r.success
-            return r.q
+            return arm_with_tip_at(kin, down, (0.5, 0.0, z_tip), seed)
 
         q_above = arm_at(0.088, np.array(READY_Q))
         tick = rt.tick(JointPath(np.array([q_above]), max_velocity=0.5))

@@ -11,8 +11,9 @@ from explorer.runtime.episode import EpisodeRuntime
 from explorer.strategies.stroke import StrokeController, StrokeOptions
 from robots.finger import deflection_angle
 from robots.kinematics import READY_Q
-from robots.poses import make_pose, rotation_about
+from robots.poses import rotation_about
 from sim.control import JointPath
+from tests.explorer.helpers import arm_with_tip_at
 
 BOX = {"kind": "box", "size": [0.06, 0.04, 0.08], "position": [0.5, 0.0]}  # top at z = 0.08
 TARGET = ((0.44, -0.05, 0.0), (0.56, 0.05, 0.11))
@@ -27,13 +28,9 @@ def stroke_on_the_box_top(speed: float, length: float = 0.04) -> dict:
     with EpisodeRuntime(cfg) as rt:
         kin, spec = rt.kinematics, rt.world.spec
         R = np.diag([1.0, -1.0, -1.0]) @ rotation_about([0.0, 1.0, 0.0], -0.35)
-        beyond = spec.tip_distance - float(spec.distal_pose[2, 3])
 
         def arm_at(z_tip: float, seed: np.ndarray) -> np.ndarray:
-            T = make_pose(R, np.array([0.48, 0.0, z_tip]) - R[:, 2] * beyond)
-            r = kin.ik(spec.DISTAL, T, seed)
-            assert r.success
-            return r.q
+            return arm_with_tip_at(kin, R, (0.48, 0.0, z_tip), seed)
 
         q_above = arm_at(0.090, np.array(READY_Q))
         tick = rt.tick(JointPath(np.array([q_above]), max_velocity=0.5))
