@@ -196,6 +196,7 @@ class World:
         self._steps = 0
         q0 = np.asarray(self.options.q_start, dtype=np.float64)
         self._follower = PathFollower(q0)
+        self._q_cmd = q0.tolist()  # the arm's motor target (commanded())
         self._active: set[tuple[int, int]] = set()
         self.rigid_collisions: list[RigidCollision] = []
         self.max_sensing_penetration = 0.0
@@ -225,9 +226,10 @@ class World:
         """The arm's commanded joint reference [rad] now: the controller's own, not a sensor.
 
         What the arm was last told to be at (a real Panda reports it as ``q_d``); beside the
-        measured angles it gives the arm's tracking error.
+        measured angles it gives the arm's tracking error: the target the last step sent
+        to the arm's motors.
         """
-        return self._follower.reference(self.time)[0]
+        return np.array(self._q_cmd)
 
     @property
     def rigid_collision_count(self) -> int:
@@ -247,6 +249,7 @@ class World:
         elif command is not None:
             self._follower.set_path(command, self.time, self.arm_lower, self.arm_upper)
         q_ref, qd_ref = self._follower.reference_lists(self._steps * dt + dt)
+        self._q_cmd = q_ref
         pb.setJointMotorControlArray(
             robot, self._arm, pb.POSITION_CONTROL, targetPositions=q_ref,
             targetVelocities=qd_ref, forces=self._efforts,
