@@ -257,11 +257,12 @@ def compare(objects: list[str], strategies: list[str], seeds: list[int], budget:
     summary = summarize(rows)
     files = {"csv": out / "compare.csv", "markdown": out / "compare.md",
              "plot": out / "coverage_time.png"}
+    overall = totals(rows)
     write_csv(rows, files["csv"])
-    text = markdown(summary, budget, seeds, totals(rows))
+    text = markdown(summary, budget, seeds, overall)
     atomic_write(files["markdown"], lambda f: f.write(text.encode()))
     plot(rows, files["plot"])
-    return {"rows": rows, "summary": summary, "totals": totals(rows), "files": files}
+    return {"rows": rows, "summary": summary, "totals": overall, "files": files}
 
 
 def plot(rows: Sequence[dict[str, Any]], path: Path) -> Path:

@@ -88,12 +88,12 @@ def tabulate(paths: Sequence[str | Path], out_dir: Path) -> dict[str, Any]:
     out.mkdir(parents=True, exist_ok=True)
     budget = max(float(r.get("sim_time_s") or 0.0) for r in rows)
     seeds = sorted({int(r["seed"]) for r in rows if r.get("seed") is not None})
-    summary = summarize(rows)
+    summary, overall = summarize(rows), totals(rows)
     files = {"csv": out / "compare.csv", "markdown": out / "compare.md"}
     write_csv(rows, files["csv"])
-    text = markdown(summary, budget, seeds, totals(rows))
+    text = markdown(summary, budget, seeds, overall)
     atomic_write(files["markdown"], lambda f: f.write(text.encode()))
-    return {"rows": rows, "summary": summary, "totals": totals(rows), "files": files}
+    return {"rows": rows, "summary": summary, "totals": overall, "files": files}
 
 
 def write_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
