@@ -74,3 +74,35 @@ def arm_with_tip_at(kin, R: np.ndarray, tip, seed: np.ndarray) -> np.ndarray:
     r = kin.ik(spec.DISTAL, make_pose(R, np.asarray(tip, dtype=float) - R[:, 2] * beyond), seed)
     assert r.success
     return r.q
+
+
+#: The box the sensing tests press on (its top at z = 0.08 m), and a target volume around it.
+PRESS_BOX = {"kind": "box", "size": [0.06, 0.04, 0.08], "position": [0.5, 0.0]}
+PRESS_TARGET = ((0.44, -0.05, 0.0), (0.56, 0.05, 0.11))
+
+
+def press_onto(rt, R: np.ndarray, tip_xy, z_above: float, z_below: float, velocity: float,
+               limit: float = 5.0):
+    """Press the straight finger (orientation ``R``) down onto a surface until it is sensed.
+
+    The finger first goes to its tip at ``(tip_xy, z_above)`` [m], clear of everything (no
+    contact, no contact set yet), then presses towards ``z_below`` at ``velocity`` [rad/s].
+    Returns the arm angles above, the time [s] the press began and the tick that sensed
+    the contact; fails if none did within ``limit`` [s].
+    """
+    from robots.kinematics import READY_Q
+    from sim.control import JointPath
+
+    (x, y), kin = tip_xy, rt.kinematics
+    q_above = arm_with_tip_at(kin, R, (x, y, z_above), np.array(READY_Q))
+    tick = rt.tick(JointPath(np.array([q_above]), max_velocity=0.5))
+    while not tick.path_done:
+        tick = rt.tick()
+    assert not tick.in_contact and not rt.sweeper.sets, "touched before the press"
+    q_below = arm_with_tip_at(kin, R, (x, y, z_below), q_above)
+    tick = rt.tick(JointPath(np.array([q_below]), max_velocity=velocity))
+    t0 = tick.obs.t
+    while not tick.in_contact:
+        tick = rt.tick()
+        assert tick.obs.t - t0 < limit, "the press was never sensed"
+    return q_above, t0, tick

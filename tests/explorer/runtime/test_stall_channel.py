@@ -12,34 +12,16 @@ import pytest
 
 from explorer.runtime.config import EpisodeConfig
 from explorer.runtime.episode import EpisodeRuntime
-from robots.kinematics import READY_Q
 from sim.control import JointPath
-from tests.explorer.helpers import arm_with_tip_at
-
-BOX = {"kind": "box", "size": [0.06, 0.04, 0.08], "position": [0.5, 0.0]}  # top at z = 0.08
-TARGET = ((0.44, -0.05, 0.0), (0.56, 0.05, 0.11))
+from tests.explorer.helpers import PRESS_BOX, PRESS_TARGET, press_onto
 
 
 def _push(stall_lag: float | None) -> dict:
     """Go 8 mm above the top, tip down, then press 10 mm into it at 0.05 rad/s."""
-    cfg = EpisodeConfig(object=BOX, target=TARGET, stall_lag=stall_lag)
+    cfg = EpisodeConfig(object=PRESS_BOX, target=PRESS_TARGET, stall_lag=stall_lag)
     with EpisodeRuntime(cfg) as rt:
-        kin = rt.kinematics
         down = np.diag([1.0, -1.0, -1.0])  # the distal link's +z (to the tip) along world -z
-
-        def arm_at(z_tip: float, seed: np.ndarray) -> np.ndarray:
-            return arm_with_tip_at(kin, down, (0.5, 0.0, z_tip), seed)
-
-        q_above = arm_at(0.088, np.array(READY_Q))
-        tick = rt.tick(JointPath(np.array([q_above]), max_velocity=0.5))
-        while not tick.path_done:
-            tick = rt.tick()
-        assert not tick.in_contact and not rt.sweeper.sets
-        tick = rt.tick(JointPath(np.array([arm_at(0.070, q_above)]), max_velocity=0.05))
-        t0 = tick.obs.t
-        while not tick.in_contact:
-            tick = rt.tick()
-            assert tick.obs.t - t0 < 5.0, "the push was never sensed"
+        q_above, t0, tick = press_onto(rt, down, (0.5, 0.0), 0.088, 0.070, 0.05)
         out = {"t": tick.obs.t - t0, "stalled": tick.stalled, "bent": rt.detector.in_contact,
                "deflection": rt.detector.magnitude, "sets": rt.sweeper.sets,
                "grid": rt.map.grid, "penetration": rt.world.max_sensing_penetration}

@@ -13,10 +13,7 @@ from robots.finger import deflection_angle
 from robots.kinematics import READY_Q
 from robots.poses import rotation_about
 from sim.control import JointPath
-from tests.explorer.helpers import arm_with_tip_at
-
-BOX = {"kind": "box", "size": [0.06, 0.04, 0.08], "position": [0.5, 0.0]}  # top at z = 0.08
-TARGET = ((0.44, -0.05, 0.0), (0.56, 0.05, 0.11))
+from tests.explorer.helpers import PRESS_BOX, PRESS_TARGET, press_onto
 
 
 def stroke_on_the_box_top(speed: float, length: float = 0.04) -> dict:
@@ -24,21 +21,11 @@ def stroke_on_the_box_top(speed: float, length: float = 0.04) -> dict:
 
     Per tick: time, deflection, contact flag, the finger base's x.
     """
-    cfg = EpisodeConfig(object=BOX, target=TARGET)
+    cfg = EpisodeConfig(object=PRESS_BOX, target=PRESS_TARGET)
     with EpisodeRuntime(cfg) as rt:
         kin, spec = rt.kinematics, rt.world.spec
         R = np.diag([1.0, -1.0, -1.0]) @ rotation_about([0.0, 1.0, 0.0], -0.35)
-
-        def arm_at(z_tip: float, seed: np.ndarray) -> np.ndarray:
-            return arm_with_tip_at(kin, R, (0.48, 0.0, z_tip), seed)
-
-        q_above = arm_at(0.090, np.array(READY_Q))
-        tick = rt.tick(JointPath(np.array([q_above]), max_velocity=0.5))
-        while not tick.path_done:
-            tick = rt.tick()
-        tick = rt.tick(JointPath(np.array([arm_at(0.070, q_above)]), max_velocity=0.03))
-        while not tick.in_contact:
-            tick = rt.tick()
+        *_, tick = press_onto(rt, R, (0.48, 0.0), 0.090, 0.070, 0.03)
         # the arm lags its reference at a touch: bring the reference back to the arm
         tick = rt.tick(JointPath(np.array([np.array(tick.obs.q_arm)]), max_velocity=0.05))
         while not tick.path_done:
