@@ -47,21 +47,30 @@ MAX_MESH_FACES, MAX_MESH_VERTICES = 174_762, 131_072
 TABLE_TOLERANCE = 1e-6
 
 
-#: How far [m] pybullet's collision surface of a mesh object lies outside the mesh: a
-#: convex hull and a concave triangle mesh alike carry a 1 mm collision margin (a box
-#: resting on a meshed cube sits 1.0 mm higher than on a primitive box; the primitives'
-#: margins lie inside them). A finger link that pybullet reports 0.48 mm deep in a
-#: mesh object lies 0.52 mm outside the true mesh (measured on gen:extrusion:100).
+#: How far [m] pybullet's collision surface of a concave (triangle) mesh object lies
+#: outside the mesh: Bullet's 1 mm collision margin, kept for triangles (a box resting
+#: on a meshed cube sits 1.0 mm higher than on a primitive box). A finger link that
+#: pybullet reports 0.48 mm deep in such an object lies 0.52 mm outside the true mesh
+#: (measured on gen:extrusion:100). Boxes, cylinders and convex hulls are made with
+#: margin 0 instead (:data:`SHARP_MARGIN`).
 MESH_COLLISION_MARGIN = 0.001
+#: Bullet's margin [m] of box, cylinder and convex-hull objects. With its default
+#: (1 mm) a box or cylinder is rounded *inside* its true solid (a box's corner lies
+#: 0.73 mm, an edge 0.41 mm short of the true one: a finger pressed on a corner went
+#: 0.28 mm into the simulated box, further into the true one, without the simulator
+#: seeing more) and a hull is grown 1 mm outside it; with 0 they collide as they are.
+SHARP_MARGIN = 0.0
 
 
 def collision_margin(obj: PlacedObject) -> float:
     """How far [m] ``obj``'s collision surface lies outside its true solid.
 
-    :data:`MESH_COLLISION_MARGIN` for a mesh, 0 for a primitive and for a URDF (whose
-    links are not looked into: its depths are reported as pybullet gives them).
+    The margin it was made with (:attr:`PlacedObject.margin`):
+    :data:`MESH_COLLISION_MARGIN` for a concave mesh, 0 for a primitive, a convex
+    mesh and a URDF (whose links are not looked into: its depths are reported as
+    pybullet gives them).
     """
-    return MESH_COLLISION_MARGIN if isinstance(obj.shape, Mesh) else 0.0
+    return obj.margin
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,6 +83,8 @@ class PlacedObject:
         placement: the placement actually used, in DESIGN.md's form (z filled in).
         shape: the solid in its own frame, scaled (None for a URDF).
         pose: world pose (4x4) of the object frame.
+        margin: how far [m] pybullet's collision surface lies outside the true solid
+            (see :func:`collision_margin`).
 
     """
 
@@ -82,6 +93,7 @@ class PlacedObject:
     placement: dict[str, Any]
     shape: Shape | None
     pose: NDArray[np.float64] = field(repr=False)
+    margin: float = 0.0
 
 
 def _num(spec: Mapping[str, Any], key: str, default: float | None = None) -> float:
@@ -212,8 +224,9 @@ def create_object(spec: Mapping[str, Any], client: int) -> PlacedObject:
             raise ObjectPlacementError(
                 f"object {name} at z = {z:.4g} m reaches {-(z + lowest):.4g} m below the table"
             )
-        body = _create_shape_body(shape, [pos[0], pos[1], z], quat, client)
+        body, margin = _create_shape_body(shape, [pos[0], pos[1], z], quat, client)
     else:
+        margin = 0.0
         path = Path(str(spec["path"]))
         try:
             body = pb.loadURDF(str(path), [pos[0], pos[1], 0.0], quat, useFixedBase=True,
@@ -234,11 +247,13 @@ def create_object(spec: Mapping[str, Any], client: int) -> PlacedObject:
     placement.update({"kind": kind, "position": [pos[0], pos[1], z], "yaw": yaw})
     if kind in ("mesh", "urdf", "l_block", "u_channel", "generated"):
         placement["scale"] = _scale(spec, name)
-    return PlacedObject(name, body, placement, shape, make_pose(R, [pos[0], pos[1], z]))
+    return PlacedObject(name, body, placement, shape, make_pose(R, [pos[0], pos[1], z]),
+                        margin)
 
 
 def _create_shape_body(shape: Shape, position: list[float], quat: list[float],
-                       client: int) -> int:
+                       client: int) -> tuple[int, float]:
+    """The body of ``shape`` and how far [m] its collision surface lies outside it."""
     convex = False  # a convex mesh (its hull is exact)
     if isinstance(shape, Box):
         col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=list(shape.half_extents),
@@ -274,10 +289,13 @@ def _create_shape_body(shape: Shape, position: list[float], quat: list[float],
     body = int(pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=col,
                                   baseVisualShapeIndex=vis, basePosition=position,
                                   baseOrientation=quat, physicsClientId=client))
-    if convex:
-        # Bullet grows a hull by its collision margin (1 mm): the object would be bigger
-        pb.changeDynamics(body, -1, collisionMargin=0.0, physicsClientId=client)
-    return body
+    if isinstance(shape, Box | Cylinder) or convex:
+        # Bullet grows a hull by its collision margin (1 mm) and rounds a box or a
+        # cylinder by it inside the true solid: either would be another object
+        # (a sphere's margin is its radius: exact already)
+        pb.changeDynamics(body, -1, collisionMargin=SHARP_MARGIN, physicsClientId=client)
+        return body, SHARP_MARGIN
+    return body, (MESH_COLLISION_MARGIN if isinstance(shape, Mesh) else 0.0)
 
 
 def _lowest_point(body: int, client: int) -> float:

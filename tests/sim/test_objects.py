@@ -175,3 +175,57 @@ def test_a_mesh_collides_a_margin_outside_itself_and_depths_say_so(form):
         assert abs(rest[form] - rest["primitive"] - MESH_COLLISION_MARGIN) < 5e-5
     finally:
         pb.disconnect(cid)
+
+
+@pytest.mark.parametrize("kind", ["box", "cylinder", "hull"])
+def test_an_object_collides_as_its_true_solid_at_corners_and_edges_too(kind, tmp_path):
+    """An object's distance in pybullet plus its margin is the true one, at corners too.
+
+    Probed at a face, an edge and a corner, just outside the true solid. Bullet's default
+    margin rounds a box or a cylinder inside itself (a corner 0.73 mm short, an edge
+    0.41 mm), and it grew a hull 1 mm while depths were corrected for it 1 mm too little.
+    """
+    import trimesh
+
+    from sim.objects import collision_margin, create_object
+
+    h = np.array([0.03, 0.02, 0.025])  # half extents of the box (and of the meshes)
+    if kind == "cylinder":
+        spec = {"kind": "cylinder", "radius": 0.03, "height": 0.05, "position": [0.5, 0.0]}
+        rim = np.array([0.03, 0.0, 0.025])
+        # (outward direction, the true point it leaves from) about the centre
+        probes = [([0, 0, 1], [0, 0, 0.025]), ([1, 0, 0], [0.03, 0, 0]),
+                  ([1, 0, 1], rim), ([0, 1, 1], [0, 0.03, 0.025])]
+        margin = 0.0
+    else:
+        if kind == "box":
+            spec = {"kind": "box", "size": (2 * h).tolist(), "position": [0.5, 0.0]}
+            margin = 0.0
+        else:
+            # (a concave mesh keeps its 1 mm margin for contacts, which a closest-point
+            # query of a ball ignores: test_a_mesh_collides_a_margin_outside_itself...)
+            path = tmp_path / "solid.stl"
+            trimesh.creation.box(extents=2 * h).export(path)
+            spec = {"kind": "mesh", "path": str(path), "position": [0.5, 0.0]}
+            margin = 0.0
+        probes = [([0, 0, 1], [0, 0, h[2]]), ([1, 0, 0], [h[0], 0, 0]),
+                  ([1, 0, 1], [h[0], 0, h[2]]), ([1, 1, 1], h)]
+    cid = pb.connect(pb.DIRECT)
+    try:
+        obj = create_object(spec, cid)
+        assert collision_margin(obj) == margin
+        centre = obj.pose[:3, 3]
+        ball = pb.createMultiBody(0, pb.createCollisionShape(pb.GEOM_SPHERE, radius=1e-4,
+                                                             physicsClientId=cid),
+                                  basePosition=[2.0, 2.0, 2.0], physicsClientId=cid)
+        gap = 0.0005
+        for direction, point in probes:
+            u = np.asarray(direction, float) / np.linalg.norm(direction)
+            p = centre + np.asarray(point, float) + gap * u
+            pb.resetBasePositionAndOrientation(ball, p.tolist(), [0, 0, 0, 1],
+                                               physicsClientId=cid)
+            d = min(c[8] for c in pb.getClosestPoints(ball, obj.body, 0.01,
+                                                      physicsClientId=cid)) + 1e-4
+            assert abs(d + margin - gap) < 2e-5, (kind, direction, d)  # GJK on a curve: 12 um
+    finally:
+        pb.disconnect(cid)
