@@ -51,24 +51,36 @@ TABLE_TOLERANCE = 1e-6
 #: outside the mesh: Bullet's 1 mm collision margin, kept for triangles (a box resting
 #: on a meshed cube sits 1.0 mm higher than on a primitive box). A finger link that
 #: pybullet reports 0.48 mm deep in such an object lies 0.52 mm outside the true mesh
-#: (measured on gen:extrusion:100). Boxes, cylinders and convex hulls are made with
-#: margin 0 instead (:data:`SHARP_MARGIN`).
+#: (measured on gen:extrusion:100).
 MESH_COLLISION_MARGIN = 0.001
-#: Bullet's margin [m] of box, cylinder and convex-hull objects. With its default
-#: (1 mm) a box or cylinder is rounded *inside* its true solid (a box's corner lies
-#: 0.73 mm, an edge 0.41 mm short of the true one: a finger pressed on a corner went
-#: 0.28 mm into the simulated box, further into the true one, without the simulator
-#: seeing more) and a hull is grown 1 mm outside it; with 0 they collide as they are.
-SHARP_MARGIN = 0.0
+#: How far [m] the collision surface of a box, cylinder, sphere or convex mesh lies
+#: outside its true solid: each collides as its convex hull grown by this ball (Bullet's
+#: collision margin), a skin that takes part of the solver's sinking. Measured over 44
+#: episodes (4 strategies; box, cylinder, sphere and the 8 convex test objects; seed 0,
+#: 120 s): with the solids as they are (margin 0) the distal link went 0.12-0.22 mm into
+#: superquadrics in 7 of 16 episodes, and on another seed 0.28 mm into a box's corner as
+#: a pressed edge slid off it (a box on a box collides sharp, by Bullet's box-box test,
+#: whatever the margin); with this skin it sank at most 0.19 mm into the skin, 0.086 mm
+#: into a true solid. The skin moves contacts out by itself: the paper's cylinder
+#: (``explorer reproduce``) gives 0.37 mm of contact error with none, 0.43 mm with 0.1 mm,
+#: 0.66 mm with 0.2 mm and 0.70 mm with 0.3 mm (the paper: 0.5 mm), which is why it is
+#: no thicker. Bullet's default margin (1 mm) rounds a primitive box or cylinder *inside*
+#: its true solid (a corner 0.73 mm short), which is why neither is a Bullet primitive.
+OBJECT_SKIN = 0.1e-3
+#: Sides of the prism whose hull stands for a cylinder (it lies inside the true one by
+#: ``radius * (1 - cos(pi / CYLINDER_SIDES))``, which the skin's correction allows for).
+CYLINDER_SIDES = 128
 
 
 def collision_margin(obj: PlacedObject) -> float:
     """How far [m] ``obj``'s collision surface lies outside its true solid.
 
     The margin it was made with (:attr:`PlacedObject.margin`):
-    :data:`MESH_COLLISION_MARGIN` for a concave mesh, 0 for a primitive, a convex
-    mesh and a URDF (whose links are not looked into: its depths are reported as
-    pybullet gives them).
+    :data:`MESH_COLLISION_MARGIN` for a concave mesh, :data:`OBJECT_SKIN` for a box,
+    a sphere and a convex mesh (a cylinder: less the hull's shortfall), 0 for a URDF
+    (whose links are not looked into: its depths are reported as pybullet gives them).
+    A depth into the collision surface less this is the depth into the true solid
+    (exact for a hull grown by a ball; at most that for the cylinder).
     """
     return obj.margin
 
@@ -198,7 +210,8 @@ def _position(spec: Mapping[str, Any]) -> list[float] | None:
     return values
 
 
-def create_object(spec: Mapping[str, Any], client: int) -> PlacedObject:
+def create_object(spec: Mapping[str, Any], client: int,
+                  skin: float = OBJECT_SKIN) -> PlacedObject:
     """Build a static object in pybullet ``client``, clear of the table plane z = 0.
 
     Raises:
@@ -224,7 +237,7 @@ def create_object(spec: Mapping[str, Any], client: int) -> PlacedObject:
             raise ObjectPlacementError(
                 f"object {name} at z = {z:.4g} m reaches {-(z + lowest):.4g} m below the table"
             )
-        body, margin = _create_shape_body(shape, [pos[0], pos[1], z], quat, client)
+        body, margin = _create_shape_body(shape, [pos[0], pos[1], z], quat, client, skin)
     else:
         margin = 0.0
         path = Path(str(spec["path"]))
@@ -252,31 +265,36 @@ def create_object(spec: Mapping[str, Any], client: int) -> PlacedObject:
 
 
 def _create_shape_body(shape: Shape, position: list[float], quat: list[float],
-                       client: int) -> tuple[int, float]:
+                       client: int, skin: float) -> tuple[int, float]:
     """The body of ``shape`` and how far [m] its collision surface lies outside it."""
-    convex = False  # a convex mesh (its hull is exact)
+    hull: NDArray[np.float64] | None = None  # the convex solid, as its hull's points
+    margin = skin
     if isinstance(shape, Box):
-        col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=list(shape.half_extents),
-                                      physicsClientId=client)
+        h = np.asarray(shape.half_extents)
+        hull = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1)
+                         for sz in (-1, 1)]) * h
         vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=list(shape.half_extents),
                                    rgbaColor=[0.2, 0.5, 0.8, 1], physicsClientId=client)
     elif isinstance(shape, Cylinder):
-        col = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=shape.radius,
-                                      height=shape.height, physicsClientId=client)
+        a = np.linspace(0.0, 2.0 * np.pi, CYLINDER_SIDES, endpoint=False)
+        ring = np.stack([shape.radius * np.cos(a), shape.radius * np.sin(a)], axis=1)
+        hull = np.concatenate([np.column_stack([ring, np.full(len(a), z)])
+                               for z in (-0.5 * shape.height, 0.5 * shape.height)])
+        margin -= shape.radius * (1.0 - math.cos(math.pi / CYLINDER_SIDES))
         vis = pb.createVisualShape(pb.GEOM_CYLINDER, radius=shape.radius, length=shape.height,
                                    rgbaColor=[0.2, 0.5, 0.8, 1], physicsClientId=client)
-    elif isinstance(shape, Sphere):
-        col = pb.createCollisionShape(pb.GEOM_SPHERE, radius=shape.radius,
+    elif isinstance(shape, Sphere):  # Bullet's sphere is its margin: grown by the skin
+        col = pb.createCollisionShape(pb.GEOM_SPHERE, radius=shape.radius + skin,
                                       physicsClientId=client)
         vis = pb.createVisualShape(pb.GEOM_SPHERE, radius=shape.radius,
                                    rgbaColor=[0.2, 0.5, 0.8, 1], physicsClientId=client)
     elif isinstance(shape, Mesh):
         verts = np.asarray(shape.vertices).tolist()
         idx = np.asarray(shape.faces).reshape(-1).tolist()
-        convex = _is_convex(shape)
-        if convex:  # a convex hull collides as a solid, a triangle soup as shells
-            col = pb.createCollisionShape(pb.GEOM_MESH, vertices=verts, physicsClientId=client)
+        if _is_convex(shape):  # a convex hull collides as a solid, a triangle soup as shells
+            hull = np.asarray(shape.vertices)
         else:
+            margin = MESH_COLLISION_MARGIN
             col = pb.createCollisionShape(pb.GEOM_MESH, vertices=verts, indices=idx,
                                           flags=pb.GEOM_FORCE_CONCAVE_TRIMESH,
                                           physicsClientId=client)
@@ -284,18 +302,17 @@ def _create_shape_body(shape: Shape, position: list[float], quat: list[float],
                                    rgbaColor=[0.2, 0.5, 0.8, 1], physicsClientId=client)
     else:  # pragma: no cover - build_shape only makes the kinds above
         raise ObjectSpecError(f"no pybullet form for {type(shape).__name__}")
+    if hull is not None:
+        col = pb.createCollisionShape(pb.GEOM_MESH, vertices=hull.tolist(),
+                                      physicsClientId=client)
     if col < 0:
         raise ObjectSpecError(f"pybullet could not create a collision shape for {shape.describe()}")
     body = int(pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=col,
                                   baseVisualShapeIndex=vis, basePosition=position,
                                   baseOrientation=quat, physicsClientId=client))
-    if isinstance(shape, Box | Cylinder) or convex:
-        # Bullet grows a hull by its collision margin (1 mm) and rounds a box or a
-        # cylinder by it inside the true solid: either would be another object
-        # (a sphere's margin is its radius: exact already)
-        pb.changeDynamics(body, -1, collisionMargin=SHARP_MARGIN, physicsClientId=client)
-        return body, SHARP_MARGIN
-    return body, (MESH_COLLISION_MARGIN if isinstance(shape, Mesh) else 0.0)
+    if hull is not None:  # Bullet grows a hull by its margin (by default 1 mm)
+        pb.changeDynamics(body, -1, collisionMargin=skin, physicsClientId=client)
+    return body, margin
 
 
 def _lowest_point(body: int, client: int) -> float:

@@ -117,13 +117,14 @@ def record_snapback_trace(seed: int = 0, settle: float = 0.3) -> NDArray[np.floa
     """
     kin = FingerArmKinematics()
     with World([_box(kin)], WorldOptions(noise=NoiseModel.paper()), seed=seed) as world:
-        box = world.objects[0].name
+        box, skin = world.objects[0].name, world.objects[0].margin
         rows: list[list[float]] = []
 
         def record(command: JointPath | None) -> None:
             obs = world.step(command)
             true = world.true_state()[1]
-            touching = any(other == box and depth >= -CONTACT_DISTANCE
+            # (depths are into the true box: its collision surface is ``skin`` outside)
+            touching = any(other == box and depth >= -CONTACT_DISTANCE - skin
                            for other, _, depth in world.sensing_contacts())
             rows.append([obs.t, *obs.finger_angles.tolist(), *true.tolist(), float(touching)])
 

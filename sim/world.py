@@ -34,8 +34,9 @@ from sim.world_options import WorldOptions
 #: settings (800 solver iterations, contact ERP 0.8, 4 sub-steps; ``explorer bench
 #: sinking``) while the deflection is within the joint limits: slow presses and pushes
 #: 0-0.08 mm (0.52 mm as a tip jammed by friction slips); without sub-steps, 0.68 mm on
-#: the box's top edge in a single-step impact; with them, 0.069 mm into the true solids
-#: over 100 episodes of the shipped strategies (seed 0, the 25 test objects and shapes).
+#: the box's top edge in a single-step impact; with them, up to 0.22 mm into convex
+#: meshes and 0.28 mm into a box's corner over the shipped strategies' episodes, of
+#: which the objects' skin (``sim.objects.OBJECT_SKIN``) takes 0.1 mm.
 #: With pybullet's 50 iterations the tilted push sank up to 7.7 mm. Past the limits the
 #: arm pushes the finger rigidly (an END_STOP_LINK rigid collision) and penetration can
 #: be deeper. The sweeper's margin must cover this tolerance.
@@ -87,8 +88,10 @@ class World:
         rigid_collisions: ground truth, since reset: each rigid link's first touch.
         max_sensing_penetration: ground truth, since reset: the deepest [m] the
             sensing links reached into an object's true solid within the joint
-            limits (pybullet's depth less the mesh collision margin, see
-            :func:`~sim.objects.collision_margin`).
+            limits (pybullet's depth less the object's skin or mesh collision margin,
+            see :func:`~sim.objects.collision_margin`).
+        max_sensing_sinking: ground truth, since reset: the same into pybullet's
+            collision surface (the solver's sinking, which the skin takes).
 
     """
 
@@ -162,7 +165,7 @@ class World:
             pb.resetJointState(self.robot, j, v, 0.0, physicsClientId=cid)
         self.objects: list[PlacedObject] = []
         for spec in objects:
-            obj = create_object(spec, cid)
+            obj = create_object(spec, cid, opts.object_skin)
             pb.changeDynamics(obj.body, -1, lateralFriction=self.options.friction,
                               physicsClientId=cid)
             check_clear_of(obj, self.robot, cid)
@@ -200,6 +203,7 @@ class World:
         self._active: set[tuple[int, int]] = set()
         self.rigid_collisions: list[RigidCollision] = []
         self.max_sensing_penetration = 0.0
+        self.max_sensing_sinking = 0.0
         self.in_sensing_contact = False
         self._read_state()
         rate = self.options.noise.sample_rate
@@ -336,6 +340,7 @@ class World:
                 self.in_sensing_contact = True
                 if not at_stop:
                     self.max_sensing_penetration = max(self.max_sensing_penetration, depth)
+                    self.max_sensing_sinking = max(self.max_sensing_sinking, -p[8])
                     continue
                 link = _END_STOP  # pressed past the limit: the finger is rigid now
             if link == -1 and other == self.table:

@@ -9,6 +9,7 @@ from robots.finger import FingerSpec
 from robots.kinematics import READY_Q
 from sim.exceptions import OptionsError
 from sim.noise import NoiseModel
+from sim.objects import OBJECT_SKIN
 
 #: ``setPhysicsEngineParameter`` keywords that :attr:`WorldOptions.engine` may set.
 ENGINE_PARAMETERS = ("erp", "frictionERP", "contactBreakingThreshold", "solverResidualThreshold",
@@ -51,6 +52,9 @@ class WorldOptions:
         contact_damping: contact damping [N s/m] with ``contact_stiffness``.
         arm_effort_scale: the arm's motor force limits as a fraction of the
             Panda's effort limits (1: the URDF's) [-].
+        object_skin: how far [m] a box, cylinder, sphere or convex mesh object's
+            collision surface lies outside its true solid (see
+            :data:`sim.objects.OBJECT_SKIN`, the default, for what it is for).
         engine: further ``setPhysicsEngineParameter`` keywords as ``(name, value)``
             pairs (names in :data:`ENGINE_PARAMETERS`), for experiments.
 
@@ -71,9 +75,12 @@ class WorldOptions:
     contact_stiffness: float | None = None
     contact_damping: float | None = None
     arm_effort_scale: float = 1.0
+    object_skin: float = OBJECT_SKIN
     engine: tuple[tuple[str, float | int], ...] = ()
 
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.object_skin) and 0.0 <= self.object_skin <= 0.005):
+            raise OptionsError(f"object_skin must be in [0, 5] mm [m], got {self.object_skin!r}")
         if not (math.isfinite(self.time_step) and 0.0 < self.time_step <= 0.02):
             raise OptionsError(f"time_step must be in (0, 0.02] s, got {self.time_step!r}")
         if len(self.q_start) != 7:

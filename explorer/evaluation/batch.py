@@ -55,6 +55,7 @@ COLUMNS = (
     "error",
     *HEADLINE_METRICS,
     "soundness_violations_centre",
+    "finger_sinking_max_mm",
     "wall_time_s",
     "real_time_factor",
     "planning_time_p50_s",

@@ -165,6 +165,8 @@ def ground_truth_metrics(rt: EpisodeRuntime) -> dict[str, Any]:
     # deepest the distal link sank into an object within its joint limits (ground
     # truth); past the sweeper's margin, its Empty voxels can be unsound
     out["finger_penetration_max_mm"] = 1000.0 * rt.world.max_sensing_penetration
+    # the same into the simulator's collision surface (the object's skin: sim.objects)
+    out["finger_sinking_max_mm"] = 1000.0 * rt.world.max_sensing_sinking
     return out
 
 

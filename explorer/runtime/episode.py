@@ -40,11 +40,12 @@ from sim.world import World, WorldOptions
 #: voxels); ``finger_penetration_max_mm`` in the metrics reports it.
 PENETRATION_BOUND = 0.0002
 #: How far [m] the distal link's tip may sink unsensed into an object. It was 1.9 mm with
-#: pybullet's default solver (1.84 mm measured on the U-channel's rim); with the stiff
-#: solver, 4 sub-steps and the stall guard, the deepest true depth of any finger link
-#: over the 100 episodes of 4 strategies on the 25 test shapes (seed 0, 120 s) was
-#: 0.069 mm. Kept at twice :data:`PENETRATION_BOUND`, which the slow soundness test
-#: asserts, for objects nobody measured.
+#: pybullet's default solver (1.84 mm measured on the U-channel's rim). With the stiff
+#: solver, 4 sub-steps and the stall guard the finger still went 0.22 mm into
+#: superquadrics and 0.28 mm into a box's corner (an earlier figure, 0.069 mm, read convex
+#: meshes' depths 1 mm too shallow); the objects' skin (:data:`sim.objects.OBJECT_SKIN`)
+#: takes 0.1 mm of that. Kept at twice :data:`PENETRATION_BOUND`, which the slow
+#: soundness test asserts, for objects nobody measured.
 BLIND_SINKING_BOUND = 0.0004
 #: Stretch [s] over which a held contact's motion is checked (the motion test of
 #: :mod:`explorer.sweeping.contact_model`): short enough that a sliding contact's point of

@@ -177,55 +177,77 @@ def test_a_mesh_collides_a_margin_outside_itself_and_depths_say_so(form):
         pb.disconnect(cid)
 
 
-@pytest.mark.parametrize("kind", ["box", "cylinder", "hull"])
-def test_an_object_collides_as_its_true_solid_at_corners_and_edges_too(kind, tmp_path):
+@pytest.mark.parametrize("kind", ["box", "cylinder", "sphere", "hull"])
+def test_an_object_collides_as_its_true_solid_grown_by_the_skin(kind, tmp_path):
     """An object's distance in pybullet plus its margin is the true one, at corners too.
 
-    Probed at a face, an edge and a corner, just outside the true solid. Bullet's default
-    margin rounds a box or a cylinder inside itself (a corner 0.73 mm short, an edge
-    0.41 mm), and it grew a hull 1 mm while depths were corrected for it 1 mm too little.
+    Probed at a face, an edge and a corner, just outside the true solid: the collision
+    surface is the true solid grown by :data:`sim.objects.OBJECT_SKIN` (Bullet's default
+    margin rounds a primitive box or cylinder inside itself, a corner 0.73 mm short, an
+    edge 0.41 mm; and a hull's depths were once corrected for a margin it had not).
     """
     import trimesh
 
-    from sim.objects import collision_margin, create_object
+    from sim.objects import OBJECT_SKIN, collision_margin, create_object
 
-    h = np.array([0.03, 0.02, 0.025])  # half extents of the box (and of the meshes)
+    h = np.array([0.03, 0.02, 0.025])  # half extents of the box (and of the hull)
+    margin = OBJECT_SKIN
     if kind == "cylinder":
         spec = {"kind": "cylinder", "radius": 0.03, "height": 0.05, "position": [0.5, 0.0]}
-        rim = np.array([0.03, 0.0, 0.025])
         # (outward direction, the true point it leaves from) about the centre
         probes = [([0, 0, 1], [0, 0, 0.025]), ([1, 0, 0], [0.03, 0, 0]),
-                  ([1, 0, 1], rim), ([0, 1, 1], [0, 0.03, 0.025])]
-        margin = 0.0
+                  ([1, 0, 1], [0.03, 0.0, 0.025]), ([0, 1, 1], [0, 0.03, 0.025]),
+                  ([1, 1, 0], [0.03 / 2**0.5, 0.03 / 2**0.5, 0.0])]
+    elif kind == "sphere":
+        spec = {"kind": "sphere", "radius": 0.03, "position": [0.5, 0.0]}
+        probes = [(u, 0.03 * np.asarray(u) / np.linalg.norm(u))
+                  for u in ([0, 0, 1], [1, 0, 0], [1, 1, 1])]
     else:
         if kind == "box":
             spec = {"kind": "box", "size": (2 * h).tolist(), "position": [0.5, 0.0]}
-            margin = 0.0
         else:
             # (a concave mesh keeps its 1 mm margin for contacts, which a closest-point
             # query of a ball ignores: test_a_mesh_collides_a_margin_outside_itself...)
             path = tmp_path / "solid.stl"
             trimesh.creation.box(extents=2 * h).export(path)
             spec = {"kind": "mesh", "path": str(path), "position": [0.5, 0.0]}
-            margin = 0.0
         probes = [([0, 0, 1], [0, 0, h[2]]), ([1, 0, 0], [h[0], 0, 0]),
                   ([1, 0, 1], [h[0], 0, h[2]]), ([1, 1, 1], h)]
     cid = pb.connect(pb.DIRECT)
     try:
         obj = create_object(spec, cid)
-        assert collision_margin(obj) == margin
+        if kind == "cylinder":  # less the 128-gon's shortfall, 9 um at 30 mm
+            assert OBJECT_SKIN - 1e-5 < collision_margin(obj) < OBJECT_SKIN
+        else:
+            assert collision_margin(obj) == margin
+        margin = collision_margin(obj)
         centre = obj.pose[:3, 3]
         ball = pb.createMultiBody(0, pb.createCollisionShape(pb.GEOM_SPHERE, radius=1e-4,
                                                              physicsClientId=cid),
                                   basePosition=[2.0, 2.0, 2.0], physicsClientId=cid)
-        gap = 0.0005
-        for direction, point in probes:
-            u = np.asarray(direction, float) / np.linalg.norm(direction)
-            p = centre + np.asarray(point, float) + gap * u
-            pb.resetBasePositionAndOrientation(ball, p.tolist(), [0, 0, 0, 1],
-                                               physicsClientId=cid)
-            d = min(c[8] for c in pb.getClosestPoints(ball, obj.body, 0.01,
-                                                      physicsClientId=cid)) + 1e-4
-            assert abs(d + margin - gap) < 2e-5, (kind, direction, d)  # GJK on a curve: 12 um
+        for gap in (0.0005, 0.0001):  # outside the skin, and inside it
+            for direction, point in probes:
+                u = np.asarray(direction, float) / np.linalg.norm(direction)
+                p = centre + np.asarray(point, float) + gap * u
+                pb.resetBasePositionAndOrientation(ball, p.tolist(), [0, 0, 0, 1],
+                                                   physicsClientId=cid)
+                d = min(c[8] for c in pb.getClosestPoints(ball, obj.body, 0.01,
+                                                          physicsClientId=cid)) + 1e-4
+                # GJK on a curve: 12 um
+                assert abs(d + margin - gap) < 2e-5, (kind, direction, gap, d)
     finally:
         pb.disconnect(cid)
+
+
+def test_the_skin_is_an_option_and_a_bad_one_is_refused():
+    from sim.exceptions import OptionsError
+    from sim.world import WorldOptions
+
+    box = {"kind": "box", "size": [0.04, 0.04, 0.04], "position": [0.5, 0.0]}
+    with World([box], WorldOptions(object_skin=0.0)) as world:
+        assert world.objects[0].margin == 0.0
+        assert pb.getDynamicsInfo(world.objects[0].body, -1,
+                                  physicsClientId=world.client)[-1] == 0.0
+    for bad in (-1e-4, float("nan"), 0.01):
+        with pytest.raises(OptionsError, match="object_skin"):
+            WorldOptions(object_skin=bad)

@@ -11,6 +11,7 @@ from robots.kinematics import READY_Q
 from sim.control import JointPath
 from sim.exceptions import CommandError, OptionsError
 from sim.noise import NoiseModel, worst_case_link_error
+from sim.objects import OBJECT_SKIN
 from sim.sinking import measure_sinking
 from sim.world import (
     CONTACT_PENETRATION_TOLERANCE,
@@ -53,9 +54,9 @@ def _press(world, kin, depth):
 
 
 @pytest.mark.parametrize("form", ["box", "mesh"])
-def test_depths_are_into_the_true_solid_not_pybullets_mesh_margin(kin, tmp_path, form):
+def test_depths_are_into_the_true_solid_not_pybullets_skin(kin, tmp_path, form):
     spec = _side_box(kin)
-    if form == "mesh":  # the same box as a (convex) mesh file: its hull, margin 0
+    if form == "mesh":  # the same box as a (convex) mesh file: the same hull
         path = tmp_path / "box.stl"
         trimesh.creation.box(extents=spec["size"]).export(path)
         spec = {"kind": "mesh", "path": str(path), "position": spec["position"]}
@@ -67,8 +68,8 @@ def test_depths_are_into_the_true_solid_not_pybullets_mesh_margin(kin, tmp_path,
                if world.link_names.get(p[3]) == FingerSpec.DISTAL]
         ours = [d for _, _, d in world.sensing_contacts()]
         assert raw and len(raw) == len(ours)
-        assert world.objects[0].margin == 0.0  # a hull is exact: depths need no correction
-        np.testing.assert_allclose(np.array(raw), ours, atol=1e-12)
+        assert world.objects[0].margin == OBJECT_SKIN  # either is its hull grown by the skin
+        np.testing.assert_allclose(np.array(raw) - OBJECT_SKIN, ours, atol=1e-12)
         assert world.max_sensing_penetration < 0.1e-3  # into the true box: 0.06 mm measured
 
 
