@@ -37,6 +37,7 @@ from robots.poses import make_pose, rotation_about
 from robots.shapes import Box, Cylinder, Mesh, Shape, Sphere, l_block, u_channel
 from sim.exceptions import ObjectPlacementError, ObjectSpecError
 from sim.generated import check_family_seed, generate
+from sim.world_options import OBJECT_SKIN
 
 #: Object kinds :func:`build_shape` understands.
 KINDS = ("box", "cylinder", "sphere", "l_block", "u_channel", "generated", "mesh", "urdf")
@@ -53,20 +54,6 @@ TABLE_TOLERANCE = 1e-6
 #: pybullet reports 0.48 mm deep in such an object lies 0.52 mm outside the true mesh
 #: (measured on gen:extrusion:100).
 MESH_COLLISION_MARGIN = 0.001
-#: How far [m] the collision surface of a box, cylinder, sphere or convex mesh lies
-#: outside its true solid: each collides as its convex hull grown by this ball (Bullet's
-#: collision margin), a skin that takes part of the solver's sinking. Measured over 44
-#: episodes (4 strategies; box, cylinder, sphere and the 8 convex test objects; seed 0,
-#: 120 s): with the solids as they are (margin 0) the distal link went 0.12-0.22 mm into
-#: superquadrics in 7 of 16 episodes, and on another seed 0.28 mm into a box's corner as
-#: a pressed edge slid off it (a box on a box collides sharp, by Bullet's box-box test,
-#: whatever the margin); with this skin it sank at most 0.19 mm into the skin, 0.086 mm
-#: into a true solid. The skin moves contacts out by itself: the paper's cylinder
-#: (``explorer reproduce``) gives 0.37 mm of contact error with none, 0.43 mm with 0.1 mm,
-#: 0.66 mm with 0.2 mm and 0.70 mm with 0.3 mm (the paper: 0.5 mm), which is why it is
-#: no thicker. Bullet's default margin (1 mm) rounds a primitive box or cylinder *inside*
-#: its true solid (a corner 0.73 mm short), which is why neither is a Bullet primitive.
-OBJECT_SKIN = 0.1e-3
 #: Sides of the prism whose hull stands for a cylinder (it lies inside the true one by
 #: ``radius * (1 - cos(pi / CYLINDER_SIDES))``, which the skin's correction allows for).
 CYLINDER_SIDES = 128

@@ -36,7 +36,7 @@ from sim.world_options import WorldOptions
 #: 0-0.08 mm (0.52 mm as a tip jammed by friction slips); without sub-steps, 0.68 mm on
 #: the box's top edge in a single-step impact; with them, up to 0.22 mm into convex
 #: meshes and 0.28 mm into a box's corner over the shipped strategies' episodes, of
-#: which the objects' skin (``sim.objects.OBJECT_SKIN``) takes 0.1 mm.
+#: which the objects' skin (``sim.world_options.OBJECT_SKIN``) takes 0.1 mm.
 #: With pybullet's 50 iterations the tilted push sank up to 7.7 mm. Past the limits the
 #: arm pushes the finger rigidly (an END_STOP_LINK rigid collision) and penetration can
 #: be deeper. The sweeper's margin must cover this tolerance.

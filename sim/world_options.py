@@ -9,7 +9,21 @@ from robots.finger import FingerSpec
 from robots.kinematics import READY_Q
 from sim.exceptions import OptionsError
 from sim.noise import NoiseModel
-from sim.objects import OBJECT_SKIN
+
+#: How far [m] the collision surface of a box, cylinder, sphere or convex mesh lies
+#: outside its true solid: each collides as its convex hull grown by this ball (Bullet's
+#: collision margin), a skin that takes part of the solver's sinking. Measured over 44
+#: episodes (4 strategies; box, cylinder, sphere and the 8 convex test objects; seed 0,
+#: 120 s): with the solids as they are (margin 0) the distal link went 0.12-0.22 mm into
+#: superquadrics in 7 of 16 episodes, and on another seed 0.28 mm into a box's corner as
+#: a pressed edge slid off it (a box on a box collides sharp, by Bullet's box-box test,
+#: whatever the margin); with this skin it sank at most 0.19 mm into the skin, 0.086 mm
+#: into a true solid. The skin moves contacts out by itself: the paper's cylinder
+#: (``explorer reproduce``) gives 0.37 mm of contact error with none, 0.43 mm with 0.1 mm,
+#: 0.66 mm with 0.2 mm and 0.70 mm with 0.3 mm (the paper: 0.5 mm), which is why it is
+#: no thicker. Bullet's default margin (1 mm) rounds a primitive box or cylinder *inside*
+#: its true solid (a corner 0.73 mm short), which is why neither is a Bullet primitive.
+OBJECT_SKIN = 0.1e-3
 
 #: ``setPhysicsEngineParameter`` keywords that :attr:`WorldOptions.engine` may set.
 ENGINE_PARAMETERS = ("erp", "frictionERP", "contactBreakingThreshold", "solverResidualThreshold",
@@ -54,7 +68,7 @@ class WorldOptions:
             Panda's effort limits (1: the URDF's) [-].
         object_skin: how far [m] a box, cylinder, sphere or convex mesh object's
             collision surface lies outside its true solid (see
-            :data:`sim.objects.OBJECT_SKIN`, the default, for what it is for).
+            :data:`OBJECT_SKIN`, the default, for what it is for).
         engine: further ``setPhysicsEngineParameter`` keywords as ``(name, value)``
             pairs (names in :data:`ENGINE_PARAMETERS`), for experiments.
 

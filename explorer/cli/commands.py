@@ -8,6 +8,7 @@ the package's error, which :func:`explorer.cli.main.main` turns into exit 2.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -92,6 +93,8 @@ def episode_config_of(args: argparse.Namespace) -> Any:
         obj, args.strategy, args.cost, args.budget, args.resolution, args.seed, args.noise,
         parse_friction(args.friction_cone), getattr(args, "target", None),
     )  # fmt: skip
+    if getattr(args, "object_skin", None) is not None:
+        cfg = dataclasses.replace(cfg, object_skin=args.object_skin)
     checks.episode(cfg, shape)
     make_strategy(cfg.strategy, **cfg.strategy_options)  # fail early on a bad name or options
     return cfg

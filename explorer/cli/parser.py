@@ -49,6 +49,9 @@ def _run(sub: Sub) -> None:
                    help="the target volume [m], a box that holds the object (default: the "
                    "object's box grown on each side by 10-40 mm drawn from the seed, as a "
                    "camera would give it)")
+    r.add_argument("--object-skin", type=float, default=None, metavar="M",
+                   help="how far [m] the simulated object collides outside its true solid "
+                   "(default 0.0001: a skin that takes the solver's sinking; 0: as it is)")
     r.add_argument("--out", default=None,
                    help="output folder (default runs/<object>-<strategy>-seed<N>)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -18,6 +18,7 @@ import numpy as np
 
 from explorer.exceptions import InvalidInputError
 from explorer.runtime.prior import PRIOR_MARGIN_RANGE, check_box, check_margin_range
+from sim.world_options import OBJECT_SKIN
 
 #: Default dimensions [m] of the primitives when ``--object`` names only the kind.
 DEFAULT_DIMENSIONS = {"box": [0.06, 0.04, 0.08], "cylinder": [0.025, 0.08], "sphere": [0.03]}
@@ -168,6 +169,9 @@ class EpisodeConfig:
             the joint bends and by how the finger moved while the contact held
             (:mod:`explorer.sweeping.contact_model`); None opens sets with every candidate,
             as the paper's Algorithm 1.
+        object_skin: how far [m] the simulated object's collision surface lies
+            outside its true solid (:data:`sim.world_options.OBJECT_SKIN`: it takes the
+            solver's sinking, and moves contacts that far out).
     """
 
     object: Mapping[str, Any] = field(
@@ -188,8 +192,12 @@ class EpisodeConfig:
     contact_threshold_deg: float = 15.0
     stall_lag: float | None = 0.003
     friction_cone: float | None = 1.0
+    object_skin: float = OBJECT_SKIN
 
     def __post_init__(self) -> None:
+        skin = self.object_skin
+        if not (isinstance(skin, int | float) and math.isfinite(skin) and 0 <= skin <= 0.005):
+            raise InvalidInputError(f"object_skin must be a length in [0, 5 mm] [m], got {skin!r}")
         f = self.friction_cone
         if f is not None and not (isinstance(f, int | float) and np.isfinite(f) and f >= 0):
             raise InvalidInputError(

@@ -43,7 +43,7 @@ PENETRATION_BOUND = 0.0002
 #: pybullet's default solver (1.84 mm measured on the U-channel's rim). With the stiff
 #: solver, 4 sub-steps and the stall guard the finger still went 0.22 mm into
 #: superquadrics and 0.28 mm into a box's corner (an earlier figure, 0.069 mm, read convex
-#: meshes' depths 1 mm too shallow); the objects' skin (:data:`sim.objects.OBJECT_SKIN`)
+#: meshes' depths 1 mm too shallow); the objects' skin (:data:`sim.world_options.OBJECT_SKIN`)
 #: takes 0.1 mm of that. Kept at twice :data:`PENETRATION_BOUND`, which the slow
 #: soundness test asserts, for objects nobody measured.
 BLIND_SINKING_BOUND = 0.0004
@@ -113,7 +113,7 @@ class EpisodeRuntime:
     def __init__(self, cfg: EpisodeConfig) -> None:
         self.config = cfg
         self.noise = NoiseModel.from_name(cfg.noise)
-        self.options = WorldOptions(noise=self.noise)
+        self.options = WorldOptions(noise=self.noise, object_skin=cfg.object_skin)
         self.world = World([dict(cfg.object)], self.options, seed=cfg.seed)
         try:
             world = self.world

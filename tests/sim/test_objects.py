@@ -182,13 +182,14 @@ def test_an_object_collides_as_its_true_solid_grown_by_the_skin(kind, tmp_path):
     """An object's distance in pybullet plus its margin is the true one, at corners too.
 
     Probed at a face, an edge and a corner, just outside the true solid: the collision
-    surface is the true solid grown by :data:`sim.objects.OBJECT_SKIN` (Bullet's default
+    surface is the true solid grown by :data:`sim.world_options.OBJECT_SKIN` (Bullet's default
     margin rounds a primitive box or cylinder inside itself, a corner 0.73 mm short, an
     edge 0.41 mm; and a hull's depths were once corrected for a margin it had not).
     """
     import trimesh
 
-    from sim.objects import OBJECT_SKIN, collision_margin, create_object
+    from sim.objects import collision_margin, create_object
+    from sim.world_options import OBJECT_SKIN
 
     h = np.array([0.03, 0.02, 0.025])  # half extents of the box (and of the hull)
     margin = OBJECT_SKIN

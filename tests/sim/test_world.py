@@ -11,7 +11,6 @@ from robots.kinematics import READY_Q
 from sim.control import JointPath
 from sim.exceptions import CommandError, OptionsError
 from sim.noise import NoiseModel, worst_case_link_error
-from sim.objects import OBJECT_SKIN
 from sim.sinking import measure_sinking
 from sim.world import (
     CONTACT_PENETRATION_TOLERANCE,
@@ -19,6 +18,7 @@ from sim.world import (
     World,
     WorldOptions,
 )
+from sim.world_options import OBJECT_SKIN
 
 THRESHOLD = math.radians(15.0)
 Q0 = np.array(READY_Q)

@@ -88,6 +88,8 @@ def test_run_writes_the_four_files_and_same_seed_gives_same_bytes(tmp_path, caps
         ["--scale", "0"],
         ["--seed", "x"],
         ["--position", "0.0", "0.0"],  # inside the arm's base
+        ["--object-skin", "-0.001"],
+        ["--object-skin", "nan"],
     ],
 )
 def test_bad_flags_exit_2_with_one_line_and_write_nothing(tmp_path, capsys, argv):
