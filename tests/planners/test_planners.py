@@ -13,6 +13,8 @@ from planners.exceptions import InvalidStateError, NoValidGoalError, UnknownPlan
 from planners.planner import PlannerOptions
 
 BUDGET = 0.4
+#: termination checks per query where planners' results are compared
+COMPARE_CHECKS = 100
 
 
 @pytest.mark.parametrize("name", available_planners())
@@ -32,10 +34,13 @@ def test_every_planner_returns_a_valid_path(planner, scene, checker, start, goal
 
 @pytest.mark.parametrize("name", [s.name for s in PLANNERS.registered() if s.load().optimizing])
 def test_optimizing_planners_no_worse_than_feasibility(planner, scene, start, goals, name):
+    # a fixed amount of work (termination checks), not wall time: under a loaded CPU
+    # 0.4 s was once too little for informed_rrtstar to find any path; 100 checks take
+    # 0.15-0.35 s idle here and the time budget is only a backstop
     costs = {}
     for p in ("rrtconnect", name):
-        r = planner.plan(scene, start, goals, options=PlannerOptions(planner=p,
-                                                                     time_budget=BUDGET))
+        r = planner.plan(scene, start, goals, options=PlannerOptions(
+            planner=p, time_budget=30.0, max_checks=COMPARE_CHECKS))
         assert r.found
         costs[p] = r.cost
     assert costs[name] <= costs["rrtconnect"] + 1e-9, costs
