@@ -3,9 +3,13 @@
 A :class:`JointPath` is a list of arm waypoints. The reference moves along the
 straight joint-space segments between them with a trapezoidal speed profile
 per segment (stopping at every waypoint), so no joint exceeds
-``max_velocity`` [rad/s] or ``max_acceleration`` [rad/s^2]. Slow, smooth
-motion is what the paper's contact detection needs: hand accelerations must
-not deflect the finger.
+``max_velocity`` [rad/s] or ``max_acceleration`` [rad/s^2]. A ``blend`` path
+has one trapezoidal profile over its whole length instead (measured along the
+path in the largest joint's angle), so it stops only at its ends: at a waypoint
+the direction turns at speed, which suits a densely sampled line (a Cartesian
+line solved by IK, whose joint-space pieces are nearly collinear) and not a path
+with sharp corners. Slow, smooth motion is what the paper's contact detection
+needs: hand accelerations must not deflect the finger.
 """
 
 from __future__ import annotations
@@ -31,13 +35,16 @@ class JointPath:
     Attributes:
         waypoints: arm configurations to pass through, in order.
         max_velocity: per-joint speed limit [rad/s].
-        max_acceleration: per-joint acceleration limit [rad/s^2].
+        max_acceleration: per-joint acceleration limit [rad/s^2] (of the profile;
+            with ``blend``, the turns at the waypoints add to it).
+        blend: one speed profile over the whole path, no stop at the waypoints.
 
     """
 
     waypoints: NDArray[np.float64] = field(repr=False)
     max_velocity: float = DEFAULT_MAX_VELOCITY
     max_acceleration: float = DEFAULT_MAX_ACCELERATION
+    blend: bool = False
 
     def __post_init__(self) -> None:
         w = np.array(self.waypoints, dtype=np.float64, copy=True)
@@ -127,6 +134,8 @@ class PathFollower:
         self._hold_qd = [0.0] * len(self._hold)  # a streamed setpoint's velocity
         self._stream_until = -math.inf  # ... until this time [s]
         self._segments: list[_Segment] = []
+        self._blend_profile: _Segment | None = None  # a blend path's profile ...
+        self._blend_path: tuple[NDArray, NDArray] = (np.zeros((1, 7)), np.zeros(1))  # and path
         self._end_time = 0.0
         self._current = 0  # index of the segment found last (time mostly moves forward)
 
@@ -142,7 +151,11 @@ class PathFollower:
             )
         q0, _ = self.reference(t)
         self._segments = []
+        self._blend_profile = None
         start, t0 = q0, t
+        if path.blend:
+            self._blend(np.vstack([q0[None, :], w]), t, path)
+            return
         for end in w:
             seg = _segment(start, end, t0, path.max_velocity, path.max_acceleration)
             self._segments.append(seg)
@@ -150,6 +163,22 @@ class PathFollower:
         self._hold = start
         self._stream_until = -math.inf
         self._end_time = t0
+        self._current = 0
+
+    def _blend(self, w: NDArray, t: float, path: JointPath) -> None:
+        """One profile along the polyline ``w`` (its first row is the reference now)."""
+        step = np.max(np.abs(np.diff(w, axis=0)), axis=1)
+        keep = np.concatenate([[True], step > 0.0])
+        w, step = w[keep], step[step > 0.0]
+        self._blend_path = (w, np.concatenate([[0.0], np.cumsum(step)]))
+        total = float(self._blend_path[1][-1])
+        # the profile of a one-joint move of the path's length: s is that joint's angle
+        prof = _segment(np.zeros(1), np.array([max(total, 0.0)]), t, path.max_velocity,
+                        path.max_acceleration)
+        self._blend_profile = prof
+        self._hold = w[-1].copy()
+        self._stream_until = -math.inf
+        self._end_time = t + prof.t_total
         self._current = 0
 
     def set_setpoint(self, sp: JointSetpoint, t: float, dt: float, lower: NDArray,
@@ -174,6 +203,7 @@ class PathFollower:
             raise CommandError(f"setpoint joint {j + 1} jumps {step[j]:.4g} rad in one "
                                f"{dt:.4g} s tick (max_velocity {sp.max_velocity:.4g} rad/s)")
         self._segments = []
+        self._blend_profile = None
         self._hold = q.copy()
         self._hold_qd = sp.qd.tolist()
         self._stream_until = t + dt * (1.0 + 1e-6)
@@ -191,6 +221,9 @@ class PathFollower:
 
     def reference_lists(self, t: float) -> tuple[list[float], list[float]]:
         """:meth:`reference` as lists of floats (the same numbers; cheaper every step)."""
+        prof = self._blend_profile
+        if prof is not None and t < prof.t0 + prof.t_total:
+            return self._blend_reference(prof, t)
         segments = self._segments
         start = self._current
         # Each segment starts exactly where the one before ends (same float sum), so
@@ -207,6 +240,24 @@ class PathFollower:
         if t <= self._stream_until:
             return self._hold.tolist(), list(self._hold_qd)
         return self._hold.tolist(), [0.0] * len(self._hold)
+
+
+    def _blend_reference(self, prof: _Segment, t: float) -> tuple[list[float], list[float]]:
+        w, cum = self._blend_path
+        s, sd = _profile(prof, t - prof.t0)
+        length = s * float(cum[-1])  # s runs 0..1 over the path's length
+        k = int(np.clip(np.searchsorted(cum, length, side="right") - 1, 0, len(cum) - 2))
+        if k < self._current:  # time mostly moves forward, and so does the path
+            k = self._current
+        while k < len(cum) - 2 and length >= cum[k + 1]:
+            k += 1
+        self._current = k
+        piece = float(cum[k + 1] - cum[k])
+        f = min(max((length - float(cum[k])) / piece, 0.0), 1.0)
+        dq = w[k + 1] - w[k]
+        q = w[k] + f * dq
+        qd = (sd * float(cum[-1]) / piece) * dq
+        return q.tolist(), qd.tolist()
 
 
 def _profile(seg: _Segment, tau: float) -> tuple[float, float]:

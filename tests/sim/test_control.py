@@ -61,3 +61,47 @@ def test_bad_setpoints_are_rejected() -> None:
     with pytest.raises(CommandError, match="outside"):
         follower.set_setpoint(JointSetpoint(np.clip(Q0, -2.0, 2.0)), 0.0, 1 / 240,
                               np.full(7, -1.0), np.full(7, 1.0))
+
+
+def _on_polyline(q: np.ndarray, w: np.ndarray) -> float:
+    """Distance [rad] from ``q`` to the polyline through the rows of ``w``."""
+    best = np.inf
+    for a, b in zip(w[:-1], w[1:], strict=True):
+        d = b - a
+        s = np.clip((q - a) @ d / max(float(d @ d), 1e-300), 0.0, 1.0)
+        best = min(best, float(np.linalg.norm(q - (a + s * d))))
+    return best
+
+
+def test_a_blend_path_keeps_the_path_and_its_limits_and_stops_only_at_its_end() -> None:
+    rng = np.random.default_rng(3)
+    w = Q0 + np.cumsum(rng.uniform(-0.01, 0.02, (25, 7)), axis=0)  # a dense, bent line
+    timing = {}
+    for blend in (False, True):
+        f = PathFollower(Q0)
+        f.set_path(JointPath(w, max_velocity=0.3, max_acceleration=2.0, blend=blend), 0.0,
+                   LO, HI)
+        dt = 1 / 960
+        t = np.arange(0.0, 20.0, dt)
+        qs, qds = map(np.array, zip(*[f.reference(x) for x in t.tolist()], strict=True))
+        done = int(np.argmax([f.done(x) for x in t.tolist()]))
+        timing[blend] = t[done]
+        assert np.allclose(qs[done:], w[-1]) and not qds[done + 1:].any()
+        assert np.all(np.abs(qds) <= 0.3 + 1e-9)
+        path = np.vstack([Q0, w])
+        assert max(_on_polyline(q, path) for q in qs[::7]) < 1e-9
+        # the velocity is the position's derivative (a central difference), but where a
+        # blend turns at a waypoint (there the direction changes within one sample)
+        fd = (qs[2:] - qs[:-2]) / (2 * dt)
+        off = np.max(np.abs(fd - qds[1:-1]), axis=1) > 0.02
+        assert off.sum() <= (2 * len(w) if blend else 0), off.sum()
+        if blend:  # at speed through the waypoints: never at rest before the end
+            speed = np.max(np.abs(qds[1:done - 1]), axis=1)
+            assert speed.min() > 0.0
+    assert timing[True] < 0.5 * timing[False], timing
+
+
+def test_a_blend_path_that_goes_nowhere_ends_at_once() -> None:
+    f = PathFollower(Q0)
+    f.set_path(JointPath(np.array([Q0, Q0]), blend=True), 1.0, LO, HI)
+    assert f.done(1.0) and np.allclose(f.reference(1.0)[0], Q0)
