@@ -98,7 +98,8 @@ def episode_config(name: str, budget: float = 600.0, noise: str = "none", seed: 
         strategy_options={"guide": guide, "plane_z": PLANE_Z},
         budget=budget, resolution=0.001, seed=seed, noise=noise,
         target=target_volume(name), target_slice=True, margin=None,
-        span_threshold=0.040, contact_threshold_deg=15.0,
+        span_threshold=0.040, contact_thickness=None,  # the paper's span alone
+        contact_threshold_deg=15.0,
         friction_cone=None,  # the paper's Algorithm 1, every candidate in each set
     )  # fmt: skip
 

@@ -152,6 +152,10 @@ class EpisodeConfig:
         margin: sweeper safety margin [m]; None derives it from the noise bound
             and the simulator's penetration bound.
         span_threshold: contact-set extent classified as localized [m].
+        contact_thickness: a set localizes only when, besides its span, its extent
+            along its surface normal estimate is at most this many voxels (a sheet or
+            line on the surface; ``SweeperOptions.thickness_threshold`` in
+            :mod:`explorer.sweeping.sweeper`); None: the span alone, as the paper.
         tip_margin: extra sweeper margin [m] at the distal link's tip while no
             contact is detected (:class:`explorer.sweeping.sweeper.SweeperOptions`), against
             the unsensed sinking of a force through the compliant joint; None:
@@ -188,6 +192,7 @@ class EpisodeConfig:
     target_slice: bool = False
     margin: float | None = None
     span_threshold: float = 0.040
+    contact_thickness: float | None = 2.0
     tip_margin: float | None = None
     contact_threshold_deg: float = 15.0
     stall_lag: float | None = 0.003
@@ -211,6 +216,10 @@ class EpisodeConfig:
             raise InvalidInputError(
                 f"resolution must be a positive length [m], got {self.resolution!r}"
             )
+        ct = self.contact_thickness
+        if ct is not None and not (isinstance(ct, int | float) and math.isfinite(ct) and ct >= 0):
+            raise InvalidInputError(
+                f"contact_thickness must be a number of voxels >= 0 or None, got {ct!r}")
         lag = self.stall_lag
         if lag is not None and not (
             isinstance(lag, int | float) and np.isfinite(lag) and lag > 0

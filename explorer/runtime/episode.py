@@ -141,6 +141,8 @@ class EpisodeRuntime:
                 SweeperOptions(
                     margin=self.margin,
                     span_threshold=cfg.span_threshold,
+                    thickness_threshold=(None if cfg.contact_thickness is None
+                                         else cfg.contact_thickness * cfg.resolution),
                     tip_margin=self.tip_margin,
                     edge_radius=world.spec.edge_radius,
                     contact_model=(

@@ -144,3 +144,11 @@ def span_reference(centers: NDArray[np.float64]) -> float:
         return 0.0
     d = centers[:, None, :] - centers[None, :, :]
     return float(np.sqrt((d * d).sum(axis=2).max()))
+
+
+def thickness(centers: NDArray[np.float64], normal: NDArray[np.float64]) -> float:
+    """Extent [m] of voxel ``centers`` (n, 3) along the unit ``normal``: 0 for one layer."""
+    if len(centers) == 0:
+        return 0.0
+    d = np.asarray(centers, dtype=np.float64) @ np.asarray(normal, dtype=np.float64)
+    return float(d.max() - d.min())

@@ -28,7 +28,7 @@ from explorer.exceptions import InvalidInputError
 from explorer.map.link_voxels import LinkVoxelizer
 from explorer.map.voxel_map import State, VoxelMap, candidate_box
 from explorer.sweeping.contact_model import FrictionCone, TorqueReading
-from explorer.sweeping.contact_sets import ContactSet, SetStatus, freeze, span_within
+from explorer.sweeping.contact_sets import ContactSet, SetStatus, freeze, span_within, thickness
 from robots.poses import as_pose_fast, invert
 from robots.shapes import Box, Shape
 
@@ -66,6 +66,13 @@ class SweeperOptions:
             only inside the rounded links (:meth:`Sweeper._emptying`), and contact
             candidates are collected as for the sharp box shrunk by
             :attr:`explorer.map.link_voxels.LinkVoxelizer.inside_margin`.
+        thickness_threshold: when given, a set localizes only when, besides its
+            span, its extent along its surface normal estimate (the finger's normal
+            there, reversed: :meth:`Sweeper._normal`) is at most this [m]: a set
+            narrowed to a sheet or a line on the surface, not one that still holds
+            voxels off the surface beside the finger (which a 40 mm span admits:
+            they put Contact voxels 15-30 mm off the object). A set whose normal
+            cannot be estimated does not localize. None: the span alone (the paper).
     """
 
     margin: float = 0.0005
@@ -74,8 +81,14 @@ class SweeperOptions:
     contact_model: FrictionCone | None = None
     tip_margin: float = 0.0
     edge_radius: float = 0.0
+    thickness_threshold: float | None = None
 
     def __post_init__(self) -> None:
+        t = self.thickness_threshold
+        if t is not None and not (isinstance(t, int | float) and np.isfinite(t) and t >= 0):
+            raise InvalidInputError(
+                f"SweeperOptions.thickness_threshold must be a length >= 0 [m] or None, got {t!r}"
+            )
         for name in ("margin", "span_threshold", "tip_margin", "edge_radius"):
             v = getattr(self, name)
             if not isinstance(v, int | float) or not np.isfinite(v) or v < 0:
@@ -390,6 +403,9 @@ class Sweeper:
         grid = self.map.grid
         localized = []
         thr = self.options.span_threshold
+        thick = self.options.thickness_threshold
+        if thick is not None:  # centres of a sheet one voxel thick differ by one voxel
+            thick = thick + 1e-9
         for s in self._sets:
             if not s.dirty or s.status not in (SetStatus.OPEN, SetStatus.LOCALIZED):
                 continue
@@ -400,6 +416,9 @@ class Sweeper:
                 s.span = span
                 s.normal = self._normal(s, centers)
                 continue
+            if within and thick is not None:
+                n = self._normal(s, centers)
+                within = bool(np.all(np.isfinite(n))) and thickness(centers, n) <= thick
             if within:
                 s.status = SetStatus.LOCALIZED
                 s.span = span

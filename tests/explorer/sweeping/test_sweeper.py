@@ -297,3 +297,41 @@ def test_tip_margin_spares_the_tip_out_of_contact_and_not_in_contact():
                 SweeperOptions(tip_margin=0.06))
     with pytest.raises(InvalidInputError, match="tip_margin"):
         SweeperOptions(tip_margin=-0.001)
+
+
+def _pad_on_block(thickness: float | None, clear_above: bool) -> Sweeper:
+    """The pad pressed flat on the block's face y = 0 (one layer), after clearing the space
+    above it (the finger swept y in [2, 40] voxels out of contact) or not."""
+    vmap = planar_map()
+    sw = Sweeper(vmap, {"distal": FINGER}, ["distal"],
+                 SweeperOptions(margin=0.0, reopen_distance=None, span_threshold=100 * R_,
+                                thickness_threshold=thickness))  # fmt: skip
+    t = 0.0
+    if clear_above:
+        for y in range(2, 22, 2):
+            for x in (-12, 0, 12):
+                t += 0.01
+                sw.update({"distal": make_pose(None, [x * R_, (y + 10) * R_, 0.0])}, False, t)
+    sw.update({"distal": pad_pose([0, 0, 0], 0.0)}, True, t + 0.01)
+    return sw
+
+
+def test_a_set_localizes_by_its_thickness_along_the_normal_only_once_it_is_a_line():
+    thick = 2 * R_
+    # a fresh map: the set holds the whole outline of the finger, 20 voxels deep along
+    # the pad's normal; its span (63 voxels) alone would localize it
+    fresh = _pad_on_block(thick, clear_above=False).sets[0]
+    assert fresh.status is SetStatus.OPEN
+    assert _pad_on_block(None, clear_above=False).sets[0].status is SetStatus.LOCALIZED
+    # the space above the pad cleared first: the set is the row along the pad, a line
+    cleared = _pad_on_block(thick, clear_above=True)
+    s = cleared.sets[0]
+    assert s.status is SetStatus.LOCALIZED
+    centres = cleared.map.grid.centers(cleared.map.grid.unlinear(s.voxels))
+    np.testing.assert_allclose(s.normal, [0.0, 1.0, 0.0], atol=1e-6)
+    assert np.ptp(centres[:, 1]) <= thick + 1e-12 and np.ptp(centres[:, 0]) > 50 * R_
+
+
+def test_the_thickness_threshold_is_checked():
+    with pytest.raises(InvalidInputError, match="thickness_threshold"):
+        SweeperOptions(thickness_threshold=-1.0)
