@@ -128,7 +128,7 @@ def test_a_strategy_that_breaks_the_rules_fails_check_strategy_with_every_reason
     path = "return JointPath(ik.q[None, :], max_velocity=ctx.max_joint_velocity)"
     bad = STRATEGY_FILE.replace(path, "return ik.q")
     (user_folder / "bad_strategy.py").write_text(bad)
-    with pytest.raises(StrategyCheckError, match="not a JointPath, None or DONE"):
+    with pytest.raises(StrategyCheckError, match="not a JointPath, a JointSetpoint, None or DONE"):
         check_strategy("bad_strategy:Hover", budget=1.0)
 
 

@@ -6,8 +6,10 @@ contact flag from the detector, the sweeper (map and contact sets) and a
 vision system, joint limits, a seeded generator) — and never ground truth.
 
 Each control tick the episode calls :meth:`Strategy.next_command`; the answer is
-a :class:`sim.control.JointPath` that replaces the path being followed, ``None``
-to keep following it, or :data:`DONE` to end the episode early.
+a :class:`sim.control.JointPath` that replaces the path being followed, a
+:class:`sim.control.JointSetpoint` (a streamed reference for this tick, for motion
+in closed loop), ``None`` to keep following what was commanded, or :data:`DONE` to
+end the episode early.
 """
 
 from __future__ import annotations
@@ -26,8 +28,11 @@ if TYPE_CHECKING:
     from explorer.sweeping.sweeper import Sweeper, UpdateResult
     from robots.finger import FingerSpec
     from robots.kinematics import FingerArmKinematics
-    from sim.control import JointPath
+    from sim.control import JointPath, JointSetpoint
     from sim.observation import Observation
+
+    #: What a strategy commands: a path to follow or this tick's streamed setpoint.
+    Command = JointPath | JointSetpoint
 
 
 class Done:
@@ -120,8 +125,8 @@ class Strategy(ABC, Generic[OptionsT]):
         """Start an episode from the first observation."""
 
     @abstractmethod
-    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | Done | None:
-        """The command for this tick: a new path, ``None`` (carry on) or :data:`DONE`."""
+    def next_command(self, tick: Tick, sweeper: Sweeper) -> Command | Done | None:
+        """The command now: a path or a setpoint, ``None`` (carry on) or :data:`DONE`."""
 
     def describe(self) -> dict[str, object]:
         """JSON-ready description for ``episode.json``: the name and the options."""

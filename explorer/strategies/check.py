@@ -31,7 +31,7 @@ from explorer.runtime.options import Options
 from explorer.runtime.strategy import DONE, Done, Strategy, StrategyContext, Tick
 from explorer.strategies.registry import strategy_class
 from explorer.sweeping.sweeper import Sweeper
-from sim.control import JointPath
+from sim.control import JointPath, JointSetpoint
 from sim.observation import Observation
 
 
@@ -51,14 +51,22 @@ class _Watch(Strategy):
         self._lo, self._hi = ctx.q_lower, ctx.q_upper
         self.inner.reset(ctx, obs)
 
-    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | Done | None:
+    def next_command(self, tick: Tick, sweeper: Sweeper
+                     ) -> JointPath | JointSetpoint | Done | None:
         out = self.inner.next_command(tick, sweeper)
         if out is None or out is DONE:
             self.digest.update(repr(out).encode())
             return out
+        if isinstance(out, JointSetpoint):
+            if np.any(out.q < self._lo - 1e-9) or np.any(out.q > self._hi + 1e-9):
+                self.problems.append("a JointSetpoint leaves the arm's joint limits")
+            self.commands += 1
+            self.digest.update(out.q.tobytes())
+            self.digest.update(out.qd.tobytes())
+            return out
         if not isinstance(out, JointPath):
             self.problems.append(f"next_command returned {type(out).__name__}, not a JointPath, "
-                                 "None or DONE")
+                                 "a JointSetpoint, None or DONE")
             return None
         w = out.waypoints
         if np.any(w < self._lo - 1e-9) or np.any(w > self._hi + 1e-9):

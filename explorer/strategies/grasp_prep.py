@@ -48,7 +48,7 @@ from explorer.strategies.probe_options import ProbeOptions
 from explorer.strategies.sites import Z_AXIS, Segment, Site
 from explorer.sweeping.sweeper import Sweeper
 from robots.hand import panda_hand_geometry
-from sim.control import JointPath
+from sim.control import JointPath, JointSetpoint
 from sim.observation import Observation
 
 
@@ -243,7 +243,8 @@ class GraspPrepStrategy(Strategy[GraspPrepOptions]):
             sites.append(Site(p, d / np.linalg.norm(d), False, end))
         return sites
 
-    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | Done | None:
+    def next_command(self, tick: Tick, sweeper: Sweeper
+                     ) -> JointPath | JointSetpoint | Done | None:
         """The probes in order; :data:`DONE` once every probe and line has run."""
         cmd = self.probes.next_command(tick, self._next, sweeper)
         if cmd is None and self._stage == 2 and self.sequence.exhausted and self.probes.idle:

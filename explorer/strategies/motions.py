@@ -11,6 +11,9 @@ planners use, which is what keeps every contact on the compliant distal link.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
@@ -20,6 +23,9 @@ from planners.geometry import ArmGeometry
 from planners.map_view import MapSnapshot
 from robots.finger import FingerSpec
 from robots.kinematics import FingerArmKinematics
+
+if TYPE_CHECKING:
+    from explorer.strategies.probe_options import ProbeOptions
 
 
 def distal_pose(kin: FingerArmKinematics, q: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -142,3 +148,43 @@ def path_length(waypoints: NDArray[np.float64]) -> float:
     if len(waypoints) < 2:
         return 0.0
     return float(np.sum(np.max(np.abs(np.diff(waypoints, axis=0)), axis=1)))
+
+
+def decimate(q0: NDArray[np.float64], w: NDArray[np.float64],
+             chord_ok: Callable[[NDArray[np.float64], NDArray[np.float64]], bool]
+             ) -> NDArray[np.float64]:
+    """Fewer waypoints: skip those whose joint-space chord from ``q0`` on ``chord_ok``.
+
+    The arm stops at every waypoint of a path that does not blend, so fewer of them
+    is a much quicker transfer.
+    """
+    out, last, i = [], q0, 0
+    while i < len(w):
+        j = len(w) - 1
+        while j > i and not chord_ok(last, w[j]):
+            j = (i + j) // 2
+        out.append(w[j])
+        last, i = w[j], j + 1
+    return np.asarray(out)
+
+
+def sweep_moves(o: ProbeOptions, T: NDArray[np.float64], d: NDArray[np.float64]
+                ) -> list[NDArray[np.float64]]:
+    """Tangential moves [m] that sweep the shells of the distal link's leading faces.
+
+    ``T``: the distal link's pose; ``d``: the approach direction; ``o.sweep``,
+    ``o.trailing``: see :class:`~explorer.strategies.probe_options.ProbeOptions`.
+    """
+    moves = []
+    R = T[:3, :3]
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            n = sign * R[:, axis]
+            if n @ d < -0.05 and not o.trailing:
+                continue
+            t = n - (n @ d) * d
+            nt = float(np.linalg.norm(t))
+            if nt < 0.25:
+                continue  # the face meets the surface nearly flat
+            moves.append(min(o.sweep / nt, 3.0 * o.sweep) * t / nt)
+    return moves

@@ -51,6 +51,7 @@ from numpy.typing import NDArray
 
 from explorer.runtime.planning_view import SweeperMapView
 from explorer.runtime.strategy import Strategy, StrategyContext, Tick
+from explorer.strategies.lanes import Lanes
 from explorer.strategies.layouts import face_sites, probe_variants, start_probes
 from explorer.strategies.scripted import ScriptedOptions
 from explorer.strategies.sites import Z_AXIS, Segment, Site, Variant
@@ -63,7 +64,7 @@ from planners.map_view import MapSnapshot
 from planners.objective import path_cost
 from planners.planner import JointSpacePlanner, PlannerOptions
 from planners.validity import ValidityOptions
-from sim.control import JointPath
+from sim.control import JointPath, JointSetpoint
 from sim.observation import Observation
 
 #: The default objective: narrow open sets first, then explore, on short paths.
@@ -97,6 +98,12 @@ class PlannedOptions(ScriptedOptions):
         transfer_check_step: joint step [rad] at which OMPL transfers are checked
             against the object's box (no point of the finger moves more than about a
             millimetre between checks).
+
+    With strokes (``stroke``), a probe that touched is followed by its lanes, the
+    probe shifted ``lane_spacing`` [m] across the stroke to either side
+    (:mod:`explorer.strategies.lanes`; with ``raster``, the executor runs one side's
+    lanes itself and only the other side's are proposed), before any other
+    candidate; the rolled and shifted variants are not run.
     """
 
     cost: str = DEFAULT_COST
@@ -158,6 +165,8 @@ class PlannedStrategy(Strategy[PlannedOptions]):
         self._view: SweeperMapView | None = None
         self._prior = [i for i in range(len(self._sites_list))]
         self._followups: list[Site] = []
+        self._lanes = Lanes(self._lo, self._hi, o.lane_spacing, o.follow_inset)
+        self._last: tuple[Site, float] | None = None  # the last probe chosen, its lane side
         self._seen_sets: set[int] = set()
         self._visited: list[NDArray[np.float64]] = []
         self._variants_left: list[tuple[Site, Variant]] = []
@@ -167,11 +176,11 @@ class PlannedStrategy(Strategy[PlannedOptions]):
         self._idle = 0
         self.planning_times = []
         self.stats = {"decisions": 0, "paths": 0, "ompl_paths": 0, "ompl_failed": 0,
-                      "followups": 0, "prior": 0, "variants": 0, "no_candidate": 0,
+                      "followups": 0, "prior": 0, "variants": 0, "lanes": 0, "no_candidate": 0,
                       "bounding": 0}  # fmt: skip
 
     # ------------------------------------------------------------------ the loop
-    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | None:  # noqa: D102
+    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | JointSetpoint | None:  # noqa: D102
         if self._view is None:
             self._sweeper = sweeper
             self._view = SweeperMapView(sweeper)
@@ -237,8 +246,16 @@ class PlannedStrategy(Strategy[PlannedOptions]):
         self.stats["decisions"] += 1
         self._close_stuck_sets()
         pool: list[tuple[str, Site, Variant, int | None]] = []
-        if self.probes.approach_contacts > self._contacts_seen:
+        touched = self.probes.approach_contacts > self._contacts_seen
+        if touched and self._last is not None and self.options.stroke > 0:
+            site, side = self._last
+            if self.options.raster == 0:
+                self._lanes.touched(site, side)
+            elif side == 0.0:  # the executor ran the +side lanes: propose the other side's
+                self._lanes.touched(site, -1.0)
+        if touched:
             pool += [("variant", s, v, None) for s, v in self._variants_left]
+        pool += [("lane", s, Variant(0.0, 0.0), None) for s, _ in self._lanes.pending]
         pool += [("followup", s, Variant(0.0, 0.0), None) for s in reversed(self._followups)]
         pool += [("prior", self._sites_list[i], Variant(0.0, 0.0), i) for i in self._prior]
         context = self._cost_context()
@@ -264,11 +281,16 @@ class PlannedStrategy(Strategy[PlannedOptions]):
             return None
         scores = [self._score(context, c[4]) for c in solved]
         kind, site, var, idx, plan, frame = solved[int(np.argmin(scores))]
-        self.probes.probe_frame = frame  # the chosen probe's frame (solving others overwrote it)
+        # the chosen probe's frame and site (solving others overwrote them)
+        self.probes.probe_frame, self.probes.probe_site = frame, site
+        lane_side = self._lanes.take(site) if kind == "lane" else None
+        self._last = (site, lane_side or 0.0)
+        self.probes.raster_side = lane_side or 1.0
         self._drop(kind, site, var, idx)
         if kind != "variant":
             variants = probe_variants(self.options.roll, self.options.side)
-            self._variants_left = [(site, v) for v in variants[1:]]
+            self._variants_left = ([] if self.options.stroke > 0
+                                   else [(site, v) for v in variants[1:]])
         self._contacts_seen = self.probes.approach_contacts
         self.stats[kind + ("s" if kind != "prior" else "")] += 1
         plan = self._ompl_transfer(context, plan)
@@ -317,6 +339,8 @@ class PlannedStrategy(Strategy[PlannedOptions]):
             self._prior.remove(idx)
         elif kind == "followup":  # by identity: sites hold arrays
             self._followups = [f for f in self._followups if f is not site]
+        elif kind == "lane":
+            self._lanes.take(site)
         elif kind == "variant":
             self._variants_left = [
                 (s, v) for s, v in self._variants_left if not (s is site and v == var)
@@ -375,7 +399,7 @@ class PlannedStrategy(Strategy[PlannedOptions]):
             self.stats["ompl_failed"] += 1
             return plan
         self.stats["ompl_paths"] += 1
-        return [Segment(result.path[1:], self.probes.v_fast, False), plan[-1]]
+        return [Segment(result.path[1:], self.probes.v_fast, False, "ompl"), plan[-1]]
 
     def _path_clear(self, path: NDArray[np.float64]) -> bool:
         """Every joint-space piece of ``path`` passes the transfer clearance checks.
@@ -396,5 +420,10 @@ class PlannedStrategy(Strategy[PlannedOptions]):
         """
         d = {**super().describe(), "cost": self.cost.describe(), "stats": dict(self.stats)}
         if hasattr(self, "probes"):
-            d.update(complies=self.probes.complies, stalls=self.probes.stalls)
+            d.update(complies=self.probes.complies, stalls=self.probes.stalls,
+                     time_by_motion={k: round(v, 3) for k, v in
+                                     sorted(self.probes.time_by_kind.items())})
+            if self.probes.stroking is not None:
+                d.update(strokes={**self.probes.stroking.stats(),
+                                  "retraces": self.probes.stroke_retraces})
         return d

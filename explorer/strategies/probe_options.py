@@ -54,6 +54,26 @@ class ProbeOptions(Options):
             deflected one is, unloading the joint) and goes back to the probe's
             start from there.
         comply_limit: how many times one probe may follow the finger so.
+        stroke: after an approach touches, stroke on along the face met for up to
+            this far [m] (the finger's base, the tip trailing) holding the joint's
+            deflection, instead of the back-off and sweeps
+            (:mod:`explorer.strategies.stroking`); 0: no strokes.
+        side_strokes: ``"down"`` strokes steep faces downwards, the tip leading (the
+            space below the tip is swept as it goes, so the sets the tip opens
+            narrow); ``"up"`` strokes them upwards, the tip trailing, as every
+            other face.
+        stroke_speed: tangential speed [m/s] of a stroke.
+        stroke_lost: a stroke ends when the contact has been lost this long [s].
+        stroke_lift: after a stroke the finger lifts this far [m] off the face.
+        raster: after a stroke, up to this many more lanes of the same probe, each
+            ``lane_spacing`` [m] over across the stroke (the side the strategy sets):
+            lift, back over the stroke's start one lane over, press down (guarded)
+            and stroke again, while the lanes stay on the target volume's face and
+            the presses touch; then back to the probe's start.
+        lane_spacing: see ``raster`` [m].
+        blend: run each motion (but an OMPL path, whose corners are sharp) with one
+            speed profile over its waypoints instead of stopping at each
+            (``JointPath.blend``): the same path, in a third to half the time.
     """
 
     tilt: float = 0.5
@@ -78,12 +98,24 @@ class ProbeOptions(Options):
     touch: float = 0.06
     strain: float = 0.05
     comply_limit: int = 4
+    stroke: float = 0.0
+    side_strokes: str = "down"
+    stroke_speed: float = 0.03
+    stroke_lost: float = 0.15
+    stroke_lift: float = 0.004
+    blend: bool = False
+    raster: int = 0
+    lane_spacing: float = 0.018
 
     def validate(self) -> None:  # noqa: D102
         self.require_finite("tilt", "top_tilt", "roll", "psi")
         self.require_at_least(0.0, "side", "standoff", "depth", "clearance", "tip_height",
                               "sweep", "backoff", "touch", "empty_clearance",
-                              "comply_limit")
+                              "comply_limit", "stroke", "stroke_lift", "raster")
+        self.require_positive("lane_spacing")
+        if self.side_strokes not in ("down", "up"):
+            raise self._fail("side_strokes", "'down' or 'up'")
+        self.require_positive("stroke_speed", "stroke_lost")
         self.require_positive("strain")
         self.require_positive("approach_step", "transfer_step", "clear_step", "max_acceleration")
         self.require_positive("approach_velocity", "max_velocity", optional=True)

@@ -31,7 +31,13 @@ from numpy.typing import NDArray
 
 from explorer.runtime.planning_view import SweeperMapView
 from explorer.runtime.strategy import StrategyContext, Tick
-from explorer.strategies.motions import Clearance, distal_pose, line_waypoints
+from explorer.strategies.motions import (
+    Clearance,
+    decimate,
+    distal_pose,
+    line_waypoints,
+    sweep_moves,
+)
 from explorer.strategies.probe_options import ProbeOptions
 from explorer.strategies.sites import (
     Z_AXIS,
@@ -42,11 +48,15 @@ from explorer.strategies.sites import (
     roll_axis,
     shifted,
 )
+from explorer.strategies.stroking import stroke_phase, stroke_tick
 from explorer.sweeping.sweeper import Sweeper
 from planners.map_view import MapSnapshot
 from robots.finger import FingerSpec, deflection_angle
-from sim.control import JointPath
+from sim.control import JointPath, JointSetpoint
 from sim.observation import Observation
+
+#: Control ticks a guarded move waits for a contact to release before it is skipped.
+WAIT_TICKS = 240
 
 #: Plans the next probe (its segments), or None when there is none now.
 NextProbe = Callable[[], list[Segment] | None]
@@ -91,6 +101,7 @@ class ProbeExecutor:
         self.last_reach = -np.inf
         self.approach_contacts = 0
         self.probe_frame: tuple[NDArray, NDArray, NDArray] | None = None
+        self.probe_site: Site | None = None
 
     # ------------------------------------------------------------------ set-up
     def reset(self, ctx: StrategyContext, obs: Observation, lo: NDArray[np.float64],
@@ -116,6 +127,11 @@ class ProbeExecutor:
         self.touched = False
         self.approach_contacts = 0
         self.probe_frame = None
+        self.stroking = stroke_phase(ctx, self.clear, o)  # None without strokes
+        self.stroke_normal = self.stroke_q0 = self.stroke_back = np.zeros(3)
+        self.raster_side, self.raster_done, self.raster_offset = 1.0, 0, np.zeros(3)
+        self.time_by_kind: dict[str, float] = {}  # simulated time [s] by motion kind
+        self._waited = self.stroke_retraces = 0  # ticks waited for a release; retraces
 
     @property  # see the class doc; clearing it forgets touch_depth
     def touched(self) -> bool:  # noqa: D102
@@ -141,7 +157,7 @@ class ProbeExecutor:
             a = -Z_AXIS
             e = np.cross(d, Z_AXIS) if abs(d[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
         elif site.top:
-            h = site.p - 0.5 * (self.lo + self.hi)
+            h = site.p - 0.5 * (self.lo + self.hi) if site.lean is None else site.lean.copy()
             h[2] = 0.0
             h = h / np.linalg.norm(h) if np.linalg.norm(h) > 1e-6 else np.array([-1.0, 0.0, 0.0])
             beta = o.top_tilt + var.roll
@@ -201,6 +217,7 @@ class ProbeExecutor:
         if (transfer := self._plan_transfer(distal_pose(kin, self.q_ref), T0, approach[0])) is None:
             return None
         self.probe_frame = (T0, site.d, roll_axis(T0, site))
+        self.probe_site = site
         self._complied = 0
         kind = "approach" if site.end is None else "clear"
         return [*transfer, Segment(approach, self.v_slow, True, kind)]
@@ -227,24 +244,10 @@ class ProbeExecutor:
                     # (the Cartesian leg can fail on a branch of the IK)
                     return [segs[0], Segment(q_goal[None, :], self.v_fast, False)]
                 return None
-            w = self._decimate(q, w)
+            w = decimate(q, w, self.joint_line_ok)
             segs.append(Segment(w, self.v_fast, False))
             q = w[-1]
         return segs
-
-    def _decimate(self, q0: NDArray, w: NDArray) -> NDArray:
-        """Fewer waypoints: skip those whose joint-space chord stays safe.
-
-        The arm stops at every waypoint, so fewer of them is a much quicker transfer.
-        """
-        out, last, i = [], q0, 0
-        while i < len(w):
-            j = len(w) - 1
-            while j > i and not self.joint_line_ok(last, w[j]):
-                j = (i + j) // 2
-            out.append(w[j])
-            last, i = w[j], j + 1
-        return np.asarray(out)
 
     def joint_line_ok(self, q0: NDArray, q1: NDArray, step: float = 0.02) -> bool:
         """Whether the straight joint-space line is a safe transfer (checked every ``step``)."""
@@ -286,6 +289,12 @@ class ProbeExecutor:
         T_def = kin.link_poses(q, obs.finger_angles)[FingerSpec.DISTAL]
         reach = float(np.max(self.clear.distal_corners(T_def) @ d))
         self.touch_depth = reach if self.touch_depth is None else max(self.touch_depth, reach)
+        if seg.kind in ("approach", "press") and self.stroking is not None:
+            # stop where the arm is, then stroke on (explorer.strategies.stroking)
+            if seg.kind == "approach":
+                self.raster_done, self.raster_offset = 0, np.zeros(3)
+            self.stroke_normal, self.stroke_back = -d, back
+            return self.send(Segment(q[None, :], self.v_slow, False, "settle"))
         if seg.kind == "approach" and o.sweep > 0:
             # the deflected link as it touches, backed off along d: its shells hold the set
             T_now = distal_pose(kin, q)
@@ -295,41 +304,28 @@ class ProbeExecutor:
             Tr = shifted(T_now, -(max(over, 0.0) + 2.0 * o.backoff) * d)
             Tb = shifted(T_def, -o.backoff * d)
             poses, guarded = [Tr, Tb], [False, True]
-            for t in self._sweep_moves(Tb, d):
+            for t in sweep_moves(o, Tb, d):
                 poses += [shifted(Tb, t), Tb]
                 guarded += [True, False]
             poses.append(T0)
             guarded.append(False)
-            plan = self._plan_lines(q, poses, guarded)
+            plan = self.plan_lines(q, poses, guarded)
             if plan is not None:
                 plan[1].kind = "sweep"
                 self._plan = plan[1:]
-                return self._send(plan[0])
+                return self.send(plan[0])
         if seg.kind == "sweep":
             # back to where the sweep started and carry on with the rest of the plan
             self._plan = rest[1:] if rest and not rest[0].guarded else rest
-            return self._send(Segment(back, self.v_slow, False))
+            return self.send(Segment(back, self.v_slow, False))
         self._plan = []
-        return self._send(Segment(back, self.v_slow, False))
+        return self.send(Segment(back, self.v_slow, False))
 
-    def _sweep_moves(self, T: NDArray, d: NDArray) -> list[NDArray]:
-        """Tangential moves [m] that sweep the shells of the distal link's leading faces."""
-        o = self.options
-        moves = []
-        R = T[:3, :3]
-        for axis in range(3):
-            for sign in (1.0, -1.0):
-                n = sign * R[:, axis]
-                if n @ d < -0.05 and not o.trailing:
-                    continue
-                t = n - (n @ d) * d
-                nt = float(np.linalg.norm(t))
-                if nt < 0.25:
-                    continue  # the face meets the surface nearly flat
-                moves.append(min(o.sweep / nt, 3.0 * o.sweep) * t / nt)
-        return moves
+    def set_plan(self, plan: list[Segment]) -> None:
+        """Run ``plan`` once the motion now running ends."""
+        self._plan = plan
 
-    def _plan_lines(self, q0: NDArray, poses: list[NDArray], guarded: list[bool]
+    def plan_lines(self, q0: NDArray, poses: list[NDArray], guarded: list[bool]
                     ) -> list[Segment] | None:
         """Straight lines from ``q0`` through ``poses`` (rigid bodies kept clear)."""
         kin = self.ctx.kinematics
@@ -361,16 +357,17 @@ class ProbeExecutor:
         T_now = distal_pose(kin, q)
         T_shift = shifted(T_now, (T_def @ self._tip - T_now @ self._tip)[:3])
         for T in (T_def, T_shift):
-            plan = self._plan_lines(q, [T, self.probe_frame[0]], [False, False])
+            plan = self.plan_lines(q, [T, self.probe_frame[0]], [False, False])
             if plan is not None:
                 self._complied += 1
                 self.complies += 1
                 plan[0].kind, plan[1].kind = "comply", "retreat"
                 self._plan = plan[1:]
-                return self._send(plan[0])
+                return self.send(plan[0])
         return None
 
-    def _send(self, seg: Segment) -> JointPath:
+    def send(self, seg: Segment) -> JointPath:
+        """Start ``seg`` now (the command to return this tick)."""
         self._defl_min = self._defl_now
         if seg.guarded:
             self._defl0 = self._defl_now
@@ -385,11 +382,12 @@ class ProbeExecutor:
         self._current = seg
         self.q_ref = seg.waypoints[-1].copy()
         path = JointPath(seg.waypoints, max_velocity=seg.velocity,
-                         max_acceleration=self.options.max_acceleration)
+                         max_acceleration=self.options.max_acceleration,
+                         blend=self.options.blend and seg.kind != "ompl")
         return path
 
     def next_command(self, tick: Tick, next_probe: NextProbe,
-                     sweeper: Sweeper | None = None) -> JointPath | None:
+                     sweeper: Sweeper | None = None) -> JointPath | JointSetpoint | None:
         """The command for this tick; once the running probe ends, ``next_probe()`` plans one.
 
         With ``sweeper``, its map is read before each probe is planned. Returns a
@@ -398,9 +396,15 @@ class ProbeExecutor:
         self._defl_now = defl = deflection_angle(tick.obs.finger_angles)
         self._emptied += tick.update.emptied
         seg = self._current
+        kind = "stroke" if self.stroking is not None and self.stroking.active else (
+            "idle" if seg is None else seg.kind or ("guarded" if seg.guarded else "transfer"))
+        self.time_by_kind[kind] = self.time_by_kind.get(kind, 0.0) + self.ctx.time_step
         q = np.asarray(tick.obs.q_arm, dtype=np.float64)
         self._defl_min = min(self._defl_min, defl)
-        if (seg is not None and not seg.guarded and seg.kind != "comply" and tick.in_contact
+        if self.stroking is not None and (cmd := stroke_tick(self, tick, seg)) is not None:
+            return cmd
+        if (seg is not None and not seg.guarded and seg.kind not in ("comply", "retrace")
+                and tick.in_contact
                 and defl > self._defl_min + self.options.strain
                 and (path := self._comply(q, tick.obs)) is not None):
             return path  # caught on the object: pressing on would bend the joint to its stop
@@ -418,14 +422,23 @@ class ProbeExecutor:
         if self._plan:
             nxt = self._plan.pop(0)
             if nxt.guarded and tick.in_contact:
-                self._plan.insert(0, nxt)
-                return None
-            return self._send(nxt)
+                self._waited += 1
+                if self._waited < WAIT_TICKS:
+                    self._plan.insert(0, nxt)
+                    return None
+                # the contact does not release: skip the guarded moves, take the way back
+                while self._plan and self._plan[0].guarded:
+                    self._plan.pop(0)
+                if not self._plan:
+                    return None
+                nxt = self._plan.pop(0)
+            self._waited = 0
+            return self.send(nxt)
         if seg is not None and seg.guarded and (
                 seg.kind != "clear" or not self.transfer_ok(seg.waypoints[-1:])):
             # no contact on the whole approach: go back the way it came (a clearing
             # line too, where it ends too close beside the box for a transfer)
-            return self._send(Segment(seg.waypoints[::-1], self.v_fast, False))
+            return self.send(Segment(seg.waypoints[::-1], self.v_fast, False))
         if sweeper is not None and self._emptied:  # the rigid bodies may use what was emptied
             self.clear.update_map(MapSnapshot.of(SweeperMapView(sweeper)))
             self._emptied = 0
@@ -434,4 +447,4 @@ class ProbeExecutor:
             self._current = None
             return None
         self._plan = plan
-        return self._send(self._plan.pop(0))
+        return self.send(self._plan.pop(0))

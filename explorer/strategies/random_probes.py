@@ -28,7 +28,7 @@ from explorer.strategies.layouts import FACES, start_probes
 from explorer.strategies.probe_options import ProbeOptions
 from explorer.strategies.sites import Z_AXIS, Segment, Site, Variant
 from explorer.sweeping.sweeper import Sweeper
-from sim.control import JointPath
+from sim.control import JointPath, JointSetpoint
 from sim.observation import Observation
 
 
@@ -119,7 +119,7 @@ class RandomProbesStrategy(Strategy[RandomProbesOptions]):
         self._idle = self.options.idle_ticks
         return None
 
-    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | None:  # noqa: D102
+    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | JointSetpoint | None:  # noqa: D102
         return self.probes.next_command(tick, self._next, sweeper)
 
     def describe(self) -> dict[str, object]:

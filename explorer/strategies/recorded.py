@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from explorer.map.voxel_map import State
 from explorer.runtime.strategy import DONE, Done, Strategy, StrategyContext, Tick
 from explorer.sweeping.sweeper import Sweeper
-from sim.control import JointPath
+from sim.control import JointPath, JointSetpoint
 from sim.observation import Observation
 
 
@@ -57,7 +57,8 @@ class RecordedStrategy(Strategy):
         ijk = np.argwhere(sweeper.map.dense() == State.CONTACT).astype(np.int64)
         self.samples.append((t, ijk))
 
-    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | Done | None:  # noqa: D102
+    def next_command(self, tick: Tick, sweeper: Sweeper  # noqa: D102
+                     ) -> JointPath | JointSetpoint | Done | None:
         t = float(tick.obs.t)
         if t >= self._next:
             self._sample(t, sweeper)

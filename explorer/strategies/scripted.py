@@ -40,7 +40,7 @@ from explorer.strategies.layouts import (
 )
 from explorer.strategies.probe_options import ProbeOptions
 from explorer.sweeping.sweeper import Sweeper
-from sim.control import JointPath
+from sim.control import JointPath, JointSetpoint
 from sim.observation import Observation
 
 
@@ -76,7 +76,7 @@ class ScriptedStrategy(Strategy[ScriptedOptions]):
             deepen=o.deepen,
         )
 
-    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | None:  # noqa: D102
+    def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | JointSetpoint | None:  # noqa: D102
         return self.probes.next_command(tick, lambda: self.sequence.next_probe(self.probes),
                                         sweeper)
 

@@ -21,12 +21,16 @@ class Site:
     With ``end`` set, the site is a **clearing line** instead: the finger held
     straight down, its tip run (guarded) from ``p`` to ``end`` [m] to sweep free
     space; ``d`` is then the line's direction.
+
+    ``lean``: at a top site, the horizontal unit direction the tip leans to (default:
+    away from the target volume's centre); a stroke goes the other way.
     """
 
     p: NDArray[np.float64]
     d: NDArray[np.float64]
     top: bool
     end: NDArray[np.float64] | None = None
+    lean: NDArray[np.float64] | None = None
 
 
 @dataclass(frozen=True)
@@ -44,7 +48,9 @@ class Variant:
 class Segment:
     """A commanded motion: waypoints (n, 7) [rad], speed [rad/s], stop on contact.
 
-    ``kind`` is ``"approach"``, ``"clear"`` (a clearing line), ``"sweep"`` or ``""``.
+    ``kind`` is ``"approach"``, ``"clear"`` (a clearing line), ``"sweep"``, ``"ompl"`` (a
+    planned transfer), a stroke's ``"settle"``, ``"lift"``, ``"return"``, ``"retrace"``,
+    or ``""``.
     """
 
     waypoints: NDArray[np.float64]
