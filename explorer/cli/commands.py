@@ -74,7 +74,12 @@ def bench(args: argparse.Namespace) -> int:
 def episode_config_of(args: argparse.Namespace) -> Any:
     """The :class:`~explorer.runtime.config.EpisodeConfig` of ``explorer run``'s flags, checked."""
     from explorer.cli import checks
-    from explorer.runtime.config import episode_config, parse_friction, parse_object
+    from explorer.runtime.config import (
+        episode_config,
+        parse_friction,
+        parse_object,
+        parse_options,
+    )
     from explorer.strategies import make_strategy
     from sim.objects import build_shape
 
@@ -95,6 +100,9 @@ def episode_config_of(args: argparse.Namespace) -> Any:
     )  # fmt: skip
     if getattr(args, "object_skin", None) is not None:
         cfg = dataclasses.replace(cfg, object_skin=args.object_skin)
+    if getattr(args, "option", None):
+        cfg = dataclasses.replace(cfg, strategy_options={**cfg.strategy_options,
+                                                         **parse_options(args.option)})
     checks.episode(cfg, shape)
     make_strategy(cfg.strategy, **cfg.strategy_options)  # fail early on a bad name or options
     return cfg

@@ -36,6 +36,9 @@ def _run(sub: Sub) -> None:
                    "random_probes | random | module:Class (default: planned; grasp explores "
                    "for a top-down Panda grasp and needs --budget 300)")
     r.add_argument("--cost", default=None, help="cost function(s) for planning strategies")
+    r.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                   help="a strategy option (repeatable; VALUE is JSON, or else a string), "
+                   "e.g. --option stroke=0.12 --option side_levels=[0.25]")
     r.add_argument("--budget", type=float, default=60.0, help="simulated seconds (default 60)")
     r.add_argument("--resolution", type=float, default=0.001, help="voxel edge [m] (default 1 mm)")
     r.add_argument("--seed", type=int, default=0)

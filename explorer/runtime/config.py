@@ -298,3 +298,26 @@ def parse_friction(text: str) -> float | None:
             f"--friction-cone takes a friction coefficient >= 0 or 'none', got {text!r}"
         )
     return mu
+
+
+def parse_options(items: Sequence[str]) -> dict[str, Any]:
+    """``--option KEY=VALUE`` items as strategy options; VALUE is JSON, or else a string.
+
+    Raises:
+        InvalidInputError: an item without ``=`` or without a key, or a key given twice.
+    """
+    import json
+
+    out: dict[str, Any] = {}
+    for item in items:
+        key, eq, text = item.partition("=")
+        key = key.strip()
+        if not eq or not key.isidentifier():
+            raise InvalidInputError(f"--option takes KEY=VALUE with KEY a name, got {item!r}")
+        if key in out:
+            raise InvalidInputError(f"--option {key} is given twice")
+        try:
+            out[key] = json.loads(text)
+        except json.JSONDecodeError:
+            out[key] = text
+    return out

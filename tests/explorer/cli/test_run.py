@@ -90,6 +90,11 @@ def test_run_writes_the_four_files_and_same_seed_gives_same_bytes(tmp_path, caps
         ["--position", "0.0", "0.0"],  # inside the arm's base
         ["--object-skin", "-0.001"],
         ["--object-skin", "nan"],
+        ["--option", "stroke"],  # no value
+        ["--option", "=1"],  # no key
+        ["--option", "no_such_option=1"],
+        ["--option", "stroke=-1"],
+        ["--option", "stroke=0.1", "--option", "stroke=0.2"],
     ],
 )
 def test_bad_flags_exit_2_with_one_line_and_write_nothing(tmp_path, capsys, argv):
@@ -188,3 +193,11 @@ def test_the_summary_says_when_the_finger_sank_deeper_than_the_margin() -> None:
     assert notes(1.14) == []
     (note,) = notes(1.84)
     assert "1.84 mm" in note and "1.40 mm margin" in note and "unsound" in note
+
+
+def test_options_reach_the_strategy_as_json_values():
+    from explorer.runtime.config import parse_options
+
+    assert parse_options(["stroke=0.12", "blend=true", "side_levels=[0.25]", "planner=bitstar"]
+                         ) == {"stroke": 0.12, "blend": True, "side_levels": [0.25],
+                               "planner": "bitstar"}
