@@ -63,6 +63,8 @@ class ProbeOptions(Options):
             narrow); ``"up"`` strokes them upwards, the tip trailing, as every
             other face.
         stroke_speed: tangential speed [m/s] of a stroke.
+        stroke_follow: how fast [rad/m] a stroke's tangent turns to follow a curved
+            surface (``StrokeOptions.follow``); 0: straight strokes.
         stroke_lost: a stroke ends when the contact has been lost this long [s].
         stroke_lift: after a stroke the finger lifts this far [m] off the face.
         raster: after a stroke, up to this many more lanes of the same probe, each
@@ -101,6 +103,7 @@ class ProbeOptions(Options):
     stroke: float = 0.0
     side_strokes: str = "down"
     stroke_speed: float = 0.03
+    stroke_follow: float = 0.0
     stroke_lost: float = 0.15
     stroke_lift: float = 0.004
     blend: bool = False
@@ -111,7 +114,8 @@ class ProbeOptions(Options):
         self.require_finite("tilt", "top_tilt", "roll", "psi")
         self.require_at_least(0.0, "side", "standoff", "depth", "clearance", "tip_height",
                               "sweep", "backoff", "touch", "empty_clearance",
-                              "comply_limit", "stroke", "stroke_lift", "raster")
+                              "comply_limit", "stroke", "stroke_lift", "raster",
+                              "stroke_follow")
         self.require_positive("lane_spacing")
         if self.side_strokes not in ("down", "up"):
             raise self._fail("side_strokes", "'down' or 'up'")

@@ -14,10 +14,12 @@ control tick that moves the proximal link (the finger's base, rigid on the flang
 by damped least squares on the arm's Jacobian, from the commanded reference (not the
 noisy readings), and stops after ``length`` of travel or when a limit is reached.
 
-What it does not do yet (the stroking issue's next steps): estimate the normal from the
-deflection's direction or the map (it keeps the one it was given, right on flat faces),
-wrap around convex edges, turn out of concave corners, roll, or keep the rigid links
-out of space the map has not emptied (the caller chooses strokes over known surface).
+With ``follow``, the tangent (and the normal with it) turns towards the surface as far
+as the deflection servo has to move the finger towards it: a stroke follows a curved
+surface. What it does not do yet (the stroking issue's next steps): estimate the normal
+from the deflection's direction or the map, wrap around convex edges, turn out of
+concave corners, roll, or keep the rigid links out of space the map has not emptied (the
+caller checks each setpoint: :mod:`explorer.strategies.stroking`).
 Measured on the box top (``tests/explorer/strategies/test_stroke.py``).
 """
 
@@ -53,6 +55,16 @@ class StrokeOptions(Options):
         max_joint_velocity: per-joint speed limit [rad/s] of the streamed reference.
         damping: damped-least-squares factor [m] of the Jacobian inverse.
         orientation_gain: rate [1/s] at which orientation drift is corrected.
+        follow: how fast [rad/m] the stroke's tangent turns towards the surface per
+            metre of normal motion: where the finger keeps moving towards the surface
+            to hold the deflection the surface curves away, and the tangent (and the
+            normal with it) turns that way, so a stroke follows a curved surface
+            instead of leaving it; 0 keeps the tangent it was given.
+        max_turn: largest total turn [rad] of the tangent; the stroke ends there.
+        brake, halt: above a deflection of ``brake`` [rad] the tangential speed falls,
+            linearly, to nothing at ``halt`` (under the joint's 28.6 deg stop): where
+            the surface rises faster than the finger can lift, the finger waits for
+            the lift instead of being pressed onto its stop (a rigid finger).
     """
 
     speed: float = 0.03
@@ -65,15 +77,21 @@ class StrokeOptions(Options):
     max_joint_velocity: float = 0.29
     damping: float = 0.02
     orientation_gain: float = 2.0
+    follow: float = 0.0
+    max_turn: float = 1.0
+    brake: float = math.radians(23.0)
+    halt: float = math.radians(26.0)
 
     def validate(self) -> None:  # noqa: D102
+        self.require_at_least(0.0, "follow")
+        self.require_positive("max_turn")
         self.require_positive("speed", "hold", "gain", "press_speed", "lift_speed",
                               "lost_speed", "lost", "max_joint_velocity", "damping",
                               "orientation_gain")
-        if not self.lost < self.hold < FingerSpec().joint_limits[0][1]:
+        if not self.lost < self.hold < self.brake < self.halt < FingerSpec().joint_limits[0][1]:
             raise InvalidInputError(
-                f"StrokeOptions needs lost < hold < the joint's stop, got lost {self.lost!r}, "
-                f"hold {self.hold!r} rad")
+                f"StrokeOptions needs lost < hold < brake < halt < the joint's stop, got lost "
+                f"{self.lost!r}, hold {self.hold!r}, brake {self.brake!r}, halt {self.halt!r} rad")
 
 
 class StrokeController:
@@ -117,7 +135,7 @@ class StrokeController:
             raise InvalidInputError(f"stroke length must be > 0 [m], got {length!r}")
         self.q_ref = np.asarray(q_ref, dtype=np.float64).copy()
         self.normal, self.tangent = n, t / np.linalg.norm(t)
-        self.length, self.travelled = float(length), 0.0
+        self.length, self.travelled, self.turned = float(length), 0.0, 0.0
         self._R0 = self.kin.link_poses(self.q_ref)[FingerSpec.PROXIMAL][:3, :3].copy()
         self.active = True
 
@@ -131,7 +149,18 @@ class StrokeController:
             vn = -o.lost_speed
         else:
             vn = float(np.clip(o.gain * (m - o.hold), -o.press_speed, o.lift_speed))
-        v = o.speed * self.tangent + vn * self.normal
+        slow = min(max((o.halt - m) / (o.halt - o.brake), 0.0), 1.0)
+        v = slow * o.speed * self.tangent + vn * self.normal
+        if o.follow > 0.0 and m >= o.lost:
+            # turn the tangent towards the surface (vn < 0) or away from it (vn > 0)
+            a = -o.follow * vn * self.dt
+            t, n = self.tangent, self.normal
+            self.tangent = math.cos(a) * t - math.sin(a) * n
+            self.normal = math.sin(a) * t + math.cos(a) * n
+            self.turned += a
+            if abs(self.turned) > o.max_turn:
+                self.active = False
+                return None
         T = self.kin.link_poses(self.q_ref)[FingerSpec.PROXIMAL]
         Re = self._R0 @ T[:3, :3].T  # orientation error (small): its axis-angle vector
         w = 0.5 * np.array([Re[2, 1] - Re[1, 2], Re[0, 2] - Re[2, 0], Re[1, 0] - Re[0, 1]])

@@ -117,7 +117,8 @@ class StrokePhase:
         self.strokes = 0  # strokes started
         self.travelled_total = 0.0  # tangential travel [m] of every stroke
         self.time_total = 0.0  # time [s] spent stroking
-        self.ended_by: dict[str, int] = {"length": 0, "lost": 0, "clearance": 0, "limit": 0}
+        self.ended_by: dict[str, int] = {"length": 0, "lost": 0, "clearance": 0, "limit": 0,
+                                         "turn": 0}
         self._dt = time_step
 
     def start(self, q_ref: NDArray[np.float64], normal: NDArray[np.float64],
@@ -158,7 +159,8 @@ class StrokePhase:
         before = c.travelled
         sp = c.step(finger_angles)
         if sp is None:
-            self._end("length" if c.travelled >= c.length else "limit")
+            self._end("length" if c.travelled >= c.length else
+                      "turn" if abs(c.turned) > c.options.max_turn else "limit")
             return None
         if not (self.clear.rigid_ok(sp.q)
                 and self.clear.distal_above_table(distal_pose(self.kin, sp.q), self.tip_height)):
@@ -199,7 +201,8 @@ def stroke_phase(ctx: StrategyContext, clear: Clearance, o: ProbeOptions) -> Str
     if o.stroke <= 0:
         return None
     return StrokePhase(ctx.kinematics, clear, ctx.time_step, ctx.q_lower, ctx.q_upper,
-                       StrokeOptions(speed=o.stroke_speed), o.stroke_lost, o.tip_height)
+                       StrokeOptions(speed=o.stroke_speed, follow=o.stroke_follow),
+                       o.stroke_lost, o.tip_height)
 
 
 def stroke_tick(ex: StrokeHost, tick: Tick, seg: Segment | None

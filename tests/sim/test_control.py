@@ -1,3 +1,5 @@
+import itertools
+
 import numpy as np
 
 from robots.kinematics import READY_Q
@@ -66,7 +68,7 @@ def test_bad_setpoints_are_rejected() -> None:
 def _on_polyline(q: np.ndarray, w: np.ndarray) -> float:
     """Distance [rad] from ``q`` to the polyline through the rows of ``w``."""
     best = np.inf
-    for a, b in zip(w[:-1], w[1:], strict=True):
+    for a, b in itertools.pairwise(w):
         d = b - a
         s = np.clip((q - a) @ d / max(float(d @ d), 1e-300), 0.0, 1.0)
         best = min(best, float(np.linalg.norm(q - (a + s * d))))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -83,3 +85,40 @@ def test_bad_strokes_are_refused() -> None:
         StrokeOptions(hold=0.6)
     with pytest.raises(InvalidInputError, match="speed"):
         StrokeOptions(speed=-0.01)
+
+
+def _base_velocity(kin, c: StrokeController, angles) -> np.ndarray:
+    """The finger base's commanded velocity [m/s] of one step at deflection ``angles``."""
+    from robots.finger import FingerSpec
+
+    q0 = c.q_ref.copy()
+    sp = c.step(np.asarray(angles, dtype=float))
+    assert sp is not None
+    return kin.frame_jacobian(FingerSpec.PROXIMAL, q0)[:3, :7] @ sp.qd
+
+
+def test_a_stroke_brakes_before_the_joint_stop_and_turns_with_the_surface() -> None:
+    from robots.kinematics import FingerArmKinematics
+
+    kin = FingerArmKinematics()
+    o = StrokeOptions(follow=100.0)
+    t, n = np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
+
+    def started() -> StrokeController:
+        c = StrokeController(kin, 1 / 240, kin.lower, kin.upper, o)
+        c.start(np.array(READY_Q), t, n, 0.05)
+        return c
+
+    at_hold = _base_velocity(kin, started(), [o.hold, 0.0])
+    assert at_hold @ t == pytest.approx(o.speed, rel=0.05)
+    braking = _base_velocity(kin, started(), [0.5 * (o.brake + o.halt), 0.0])
+    assert braking @ t == pytest.approx(0.5 * o.speed, rel=0.1)
+    halted = _base_velocity(kin, started(), [o.halt + 0.01, 0.0])
+    assert abs(halted @ t) < 1e-3 * o.speed and halted @ n > 0.0  # lifts, does not go on
+    # under the hold the servo presses towards the surface: the tangent turns down
+    c = started()
+    c.step(np.array([o.lost + 0.02, 0.0]))
+    assert c.tangent[2] < 0.0 and c.turned > 0.0
+    np.testing.assert_allclose(c.tangent @ c.normal, 0.0, atol=1e-12)
+    with pytest.raises(InvalidInputError, match="brake"):
+        StrokeOptions(brake=math.radians(30.0))

@@ -300,8 +300,10 @@ def test_tip_margin_spares_the_tip_out_of_contact_and_not_in_contact():
 
 
 def _pad_on_block(thickness: float | None, clear_above: bool) -> Sweeper:
-    """The pad pressed flat on the block's face y = 0 (one layer), after clearing the space
-    above it (the finger swept y in [2, 40] voxels out of contact) or not."""
+    """The pad pressed flat on the block's face y = 0 (one layer), after clearing above it.
+
+    Clearing: the finger swept y in [2, 40] voxels out of contact first (or did not).
+    """
     vmap = planar_map()
     sw = Sweeper(vmap, {"distal": FINGER}, ["distal"],
                  SweeperOptions(margin=0.0, reopen_distance=None, span_threshold=100 * R_,
