@@ -58,10 +58,11 @@ class ProbeOptions(Options):
             this far [m] (the finger's base, the tip trailing) holding the joint's
             deflection, instead of the back-off and sweeps
             (:mod:`explorer.strategies.stroking`); 0: no strokes.
-        side_strokes: ``"down"`` strokes steep faces downwards, the tip leading (the
-            space below the tip is swept as it goes, so the sets the tip opens
-            narrow); ``"up"`` strokes them upwards, the tip trailing, as every
-            other face.
+        side_strokes: ``"up"`` strokes steep faces upwards, the tip trailing, as every
+            other face; ``"down"`` strokes them downwards, the tip leading (the space
+            below the tip is swept as it goes, so the sets the tip opens narrow, but a
+            leading tip jams: measured, it pressed the finger onto its stop on a
+            polyhedron and stuck on the box's side).
         stroke_speed: tangential speed [m/s] of a stroke.
         stroke_follow: how fast [rad/m] a stroke's tangent turns to follow a curved
             surface (``StrokeOptions.follow``); 0: straight strokes.
@@ -101,7 +102,7 @@ class ProbeOptions(Options):
     strain: float = 0.05
     comply_limit: int = 4
     stroke: float = 0.0
-    side_strokes: str = "down"
+    side_strokes: str = "up"
     stroke_speed: float = 0.03
     stroke_follow: float = 0.0
     stroke_lost: float = 0.15

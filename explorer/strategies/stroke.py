@@ -56,15 +56,17 @@ class StrokeOptions(Options):
         damping: damped-least-squares factor [m] of the Jacobian inverse.
         orientation_gain: rate [1/s] at which orientation drift is corrected.
         follow: how fast [rad/m] the stroke's tangent turns towards the surface per
-            metre of normal motion: where the finger keeps moving towards the surface
-            to hold the deflection the surface curves away, and the tangent (and the
-            normal with it) turns that way, so a stroke follows a curved surface
-            instead of leaving it; 0 keeps the tangent it was given.
+            metre of motion towards it: where the finger keeps moving towards the
+            surface to hold the deflection the surface curves away, and the tangent
+            (and the normal with it) turns that way, so a stroke follows a convex
+            surface instead of leaving it (it never turns away: a rising surface is
+            the brake's); 0 keeps the tangent it was given.
         max_turn: largest total turn [rad] of the tangent; the stroke ends there.
         brake, halt: above a deflection of ``brake`` [rad] the tangential speed falls,
             linearly, to nothing at ``halt`` (under the joint's 28.6 deg stop): where
             the surface rises faster than the finger can lift, the finger waits for
             the lift instead of being pressed onto its stop (a rigid finger).
+        brake_lift_speed: fastest motion [m/s] away from the surface above ``brake``.
     """
 
     speed: float = 0.03
@@ -81,9 +83,11 @@ class StrokeOptions(Options):
     max_turn: float = 1.0
     brake: float = math.radians(23.0)
     halt: float = math.radians(26.0)
+    brake_lift_speed: float = 0.05
 
     def validate(self) -> None:  # noqa: D102
         self.require_at_least(0.0, "follow")
+        self.require_positive("brake_lift_speed")
         self.require_positive("max_turn")
         self.require_positive("speed", "hold", "gain", "press_speed", "lift_speed",
                               "lost_speed", "lost", "max_joint_velocity", "damping",
@@ -148,11 +152,14 @@ class StrokeController:
         if m < o.lost:
             vn = -o.lost_speed
         else:
-            vn = float(np.clip(o.gain * (m - o.hold), -o.press_speed, o.lift_speed))
+            lift = o.lift_speed if m < o.brake else o.brake_lift_speed
+            vn = float(np.clip(o.gain * (m - o.hold), -o.press_speed, lift))
         slow = min(max((o.halt - m) / (o.halt - o.brake), 0.0), 1.0)
         v = slow * o.speed * self.tangent + vn * self.normal
-        if o.follow > 0.0 and m >= o.lost:
-            # turn the tangent towards the surface (vn < 0) or away from it (vn > 0)
+        if o.follow > 0.0 and m >= o.lost and vn < 0.0:
+            # pressing on to keep the contact: the surface curves away, turn towards it
+            # (never away: a rising surface is the brake's, and turning the normal there
+            # only keeps the finger pressed)
             a = -o.follow * vn * self.dt
             t, n = self.tangent, self.normal
             self.tangent = math.cos(a) * t - math.sin(a) * n

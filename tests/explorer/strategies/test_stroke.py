@@ -120,5 +120,9 @@ def test_a_stroke_brakes_before_the_joint_stop_and_turns_with_the_surface() -> N
     c.step(np.array([o.lost + 0.02, 0.0]))
     assert c.tangent[2] < 0.0 and c.turned > 0.0
     np.testing.assert_allclose(c.tangent @ c.normal, 0.0, atol=1e-12)
+    # over the hold it lifts, and the tangent stays (a rising surface is the brake's)
+    c = started()
+    c.step(np.array([o.brake, 0.0]))
+    assert c.turned == 0.0 and np.allclose(c.tangent, t)
     with pytest.raises(InvalidInputError, match="brake"):
         StrokeOptions(brake=math.radians(30.0))
