@@ -99,6 +99,13 @@ class PlannedOptions(ScriptedOptions):
             against the object's box (no point of the finger moves more than about a
             millimetre between checks).
 
+    ``planned`` strokes by default: ``stroke`` 0.12 m, ``blend`` and ``stroke_follow``
+    100 rad/m (:class:`~explorer.strategies.probe_options.ProbeOptions`; ``stroke=0``
+    gives the guarded pokes of ``scripted``). Measured on 15 tuning shapes (the five
+    shipped ones, ``gen:FAMILY:0-1``), 60 s, seed 0: median ``coverage_5mm`` 0.081 against
+    0.000 for pokes (whose sets are not thin enough to localize), 0 cube violations and 0
+    rigid collisions either way.
+
     With strokes (``stroke``), a probe that touched is followed by its lanes, the
     probe shifted ``lane_spacing`` [m] across the stroke to either side
     (:mod:`explorer.strategies.lanes`; with ``raster``, the executor runs one side's
@@ -108,6 +115,10 @@ class PlannedOptions(ScriptedOptions):
 
     cost: str = DEFAULT_COST
     planner: str = "rrtstar"
+    # planned strokes by default (the executor's options, ProbeOptions, default to pokes)
+    stroke: float = 0.12
+    blend: bool = True
+    stroke_follow: float = 100.0
     plan_time: float = 3.0
     plan_checks: int = 15
     candidates: int = 6

@@ -40,7 +40,7 @@ def test_stroke_options_are_checked() -> None:
 
 @pytest.mark.slow
 def test_planned_strokes_the_box_soundly_and_covers_more_than_it_pokes() -> None:
-    """30 s on the box, strokes on vs off: measured 0.066 vs 0.023 ``coverage_5mm``."""
+    """30 s on the box, strokes on vs off: measured 0.071 vs 0.023 ``coverage_5mm``."""
     out = {}
     for stroke in (0.0, 0.12):
         cfg = EpisodeConfig(strategy="planned", budget=30.0, seed=0,
