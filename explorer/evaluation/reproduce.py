@@ -89,15 +89,40 @@ def target_volume(name: str, resolution: float = 0.001
     return lo, hi
 
 
+#: The penetration [m] the reproduction's margins cover (the runtime's
+#: :data:`~explorer.runtime.episode.PENETRATION_BOUND` covers loaded sliding on curved
+#: hulls, which the guided planar rolling does not do).
+REPRODUCTION_PENETRATION = 0.0002
+
+
+def reproduction_margin(noise: str) -> float:
+    """The sweeper margin [m] of the reproduction: the noise bound plus its penetration."""
+    from explorer.runtime.episode import PENETRATION_BOUND, sweeper_margin
+    from robots.finger import FingerSpec
+    from robots.kinematics import FingerArmKinematics
+    from sim.noise import NoiseModel
+
+    spec = FingerSpec()
+    full = sweeper_margin(NoiseModel.from_name(noise), FingerArmKinematics(spec),
+                          list(spec.shapes))
+    return full - PENETRATION_BOUND + REPRODUCTION_PENETRATION
+
+
 def episode_config(name: str, budget: float = 600.0, noise: str = "none", seed: int = 0
                    ) -> EpisodeConfig:  # fmt: skip
     """The episode of one object of the experiment."""
     spec, guide = OBJECTS[name]
+    margin = reproduction_margin(noise)
     return EpisodeConfig(
         object=spec, strategy=STRATEGY,
         strategy_options={"guide": guide, "plane_z": PLANE_Z},
         budget=budget, resolution=0.001, seed=seed, noise=noise,
-        target=target_volume(name), target_slice=True, margin=None,
+        target=target_volume(name), target_slice=True,
+        # the noise bound plus 0.2 mm, not the runtime's 0.3 mm (which covers a finger
+        # sliding under load on a curved hull, 0.243 mm): the guided planar rolling sinks
+        # 0.02 mm into the skin and not into the true solid (measured; the test asserts
+        # the penetration stays within this margin)
+        margin=margin, tip_margin=max(0.0, 2.0 * REPRODUCTION_PENETRATION - margin),
         span_threshold=0.040, contact_thickness=None,  # the paper's span alone
         contact_threshold_deg=15.0,
         friction_cone=None,  # the paper's Algorithm 1, every candidate in each set

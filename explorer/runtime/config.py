@@ -160,7 +160,7 @@ class EpisodeConfig:
             contact is detected (:class:`explorer.sweeping.sweeper.SweeperOptions`), against
             the unsensed sinking of a force through the compliant joint; None:
             what :data:`BLIND_SINKING_BOUND` needs beyond ``margin``, so that no
-            emptied voxel's *cube* reaches into where the tip may have sunk (0.2 mm
+            emptied voxel's *cube* reaches into where the tip may have sunk (0.3 mm
             without noise, none under ``paper`` noise, whose margin is larger).
         contact_threshold_deg: deflection that means contact [deg].
         stall_lag: the second contact channel: a fingertip lagging its commanded

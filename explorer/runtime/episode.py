@@ -37,8 +37,11 @@ from sim.world import World, WorldOptions
 #: whose line passes near the joint bends it too little to be sensed, and the link
 #: then sinks deeper (measured with the shipped strategies: 0.66 mm on the L-block,
 #: 1.8 mm on the U-channel's rim, 1.1 mm on a 25 mm sphere, where it left 4 unsound
-#: voxels); ``finger_penetration_max_mm`` in the metrics reports it.
-PENETRATION_BOUND = 0.0002
+#: voxels); ``finger_penetration_max_mm`` in the metrics reports it. It was 0.2 mm until
+#: ``planned`` stroked: a finger sliding pressed on a superquadric's hull went 0.243 mm
+#: into its true solid (``gen:superquadric:101``, seed 0, 120 s; pokes had reached
+#: 0.151 mm over issue 14's 600 episodes), so the margin that must cover it is 0.3 mm.
+PENETRATION_BOUND = 0.0003
 #: How far [m] the distal link's tip may sink unsensed into an object. It was 1.9 mm with
 #: pybullet's default solver (1.84 mm measured on the U-channel's rim). With the stiff
 #: solver, 4 sub-steps and the stall guard the finger still went 0.22 mm into
@@ -46,7 +49,7 @@ PENETRATION_BOUND = 0.0002
 #: meshes' depths 1 mm too shallow); the objects' skin (:data:`sim.world_options.OBJECT_SKIN`)
 #: takes 0.1 mm of that. Kept at twice :data:`PENETRATION_BOUND`, which the slow
 #: soundness test asserts, for objects nobody measured.
-BLIND_SINKING_BOUND = 0.0004
+BLIND_SINKING_BOUND = 0.0006
 #: Stretch [s] over which a held contact's motion is checked (the motion test of
 #: :mod:`explorer.sweeping.contact_model`): short enough that a sliding contact's point of
 #: the finger moves little along the surface's curve, long enough to see motion.

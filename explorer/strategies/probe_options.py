@@ -64,6 +64,7 @@ class ProbeOptions(Options):
             leading tip jams: measured, it pressed the finger onto its stop on a
             polyhedron and stuck on the box's side).
         stroke_speed: tangential speed [m/s] of a stroke.
+        stroke_hold: deflection [rad] a stroke holds (``StrokeOptions.hold``).
         stroke_follow: how fast [rad/m] a stroke's tangent turns to follow a curved
             surface (``StrokeOptions.follow``); 0: straight strokes.
         stroke_lost: a stroke ends when the contact has been lost this long [s].
@@ -104,6 +105,7 @@ class ProbeOptions(Options):
     stroke: float = 0.0
     side_strokes: str = "up"
     stroke_speed: float = 0.03
+    stroke_hold: float = 0.3490658503988659  # 20 deg
     stroke_follow: float = 0.0
     stroke_lost: float = 0.15
     stroke_lift: float = 0.004
@@ -120,7 +122,7 @@ class ProbeOptions(Options):
         self.require_positive("lane_spacing")
         if self.side_strokes not in ("down", "up"):
             raise self._fail("side_strokes", "'down' or 'up'")
-        self.require_positive("stroke_speed", "stroke_lost")
+        self.require_positive("stroke_speed", "stroke_lost", "stroke_hold")
         self.require_positive("strain")
         self.require_positive("approach_step", "transfer_step", "clear_step", "max_acceleration")
         self.require_positive("approach_velocity", "max_velocity", optional=True)

@@ -201,7 +201,8 @@ def stroke_phase(ctx: StrategyContext, clear: Clearance, o: ProbeOptions) -> Str
     if o.stroke <= 0:
         return None
     return StrokePhase(ctx.kinematics, clear, ctx.time_step, ctx.q_lower, ctx.q_upper,
-                       StrokeOptions(speed=o.stroke_speed, follow=o.stroke_follow),
+                       StrokeOptions(speed=o.stroke_speed, follow=o.stroke_follow,
+                                     hold=o.stroke_hold),
                        o.stroke_lost, o.tip_height)
 
 

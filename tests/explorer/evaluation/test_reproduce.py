@@ -11,6 +11,7 @@ from explorer.evaluation.reproduce import (
     OBJECTS,
     PAPER,
     PLANE_Z,
+    REPRODUCTION_PENETRATION,
     episode_config,
     reproduce_jentoft2011,
     target_volume,
@@ -30,7 +31,10 @@ def test_target_is_one_layer_of_1mm_voxels_in_the_plane(name):
     assert g.origin[2] == pytest.approx(PLANE_Z - 0.001, abs=1e-12)
     cfg = episode_config(name)
     assert cfg.contact_threshold_deg == 15.0 and cfg.span_threshold == 0.040
-    assert cfg.resolution == 0.001 and cfg.noise == "none" and cfg.margin is None
+    assert cfg.resolution == 0.001 and cfg.noise == "none"
+    # without noise, the margin is the reproduction's penetration bound, 0.2 mm
+    assert cfg.margin == pytest.approx(REPRODUCTION_PENETRATION) == 0.0002
+    assert cfg.tip_margin == pytest.approx(0.0002)
 
 
 @pytest.mark.slow
@@ -54,5 +58,8 @@ def test_reproduce_jentoft2011_end_to_end(tmp_path):
         assert m["map_nodes"] == ours["map_nodes"]
         assert m["soundness_violations"] == 0
         assert ours["rigid_collisions"] == 0
+        # the reproduction's margin covers the penetration its motions made
+        assert (episode["metrics"]["finger_penetration_max_mm"]
+                <= 1000.0 * REPRODUCTION_PENETRATION)
         assert ours["contact_error_max_mm"] <= paper["contact_error_max_mm"]
         assert row["intersection"]["estimates"] > 0

@@ -246,6 +246,6 @@ def test_a_small_sphere_gives_a_sound_map() -> None:
     sphere = {"kind": "sphere", "radius": 0.025}
     result = run_episode(EpisodeConfig(object=sphere, strategy="planned", budget=40.0))
     m = result.metrics
-    assert result.tip_margin == pytest.approx(0.0002)  # the blind-sinking bound less margin
+    assert result.tip_margin == pytest.approx(0.0003)  # the blind-sinking bound less margin
     assert m["soundness_violations"] == 0
     assert m["rigid_collisions"] == 0
