@@ -241,17 +241,12 @@ class PathFollower:
             return self._hold.tolist(), list(self._hold_qd)
         return self._hold.tolist(), [0.0] * len(self._hold)
 
-
     def _blend_reference(self, prof: _Segment, t: float) -> tuple[list[float], list[float]]:
         w, cum = self._blend_path
         s, sd = _profile(prof, t - prof.t0)
         length = s * float(cum[-1])  # s runs 0..1 over the path's length
+        # the piece that holds it: cum[k] <= length < cum[k + 1] (the last piece at the end)
         k = int(np.clip(np.searchsorted(cum, length, side="right") - 1, 0, len(cum) - 2))
-        if k < self._current:  # time mostly moves forward, and so does the path
-            k = self._current
-        while k < len(cum) - 2 and length >= cum[k + 1]:
-            k += 1
-        self._current = k
         piece = float(cum[k + 1] - cum[k])
         f = min(max((length - float(cum[k])) / piece, 0.0), 1.0)
         dq = w[k + 1] - w[k]

@@ -107,3 +107,16 @@ def test_a_blend_path_that_goes_nowhere_ends_at_once() -> None:
     f = PathFollower(Q0)
     f.set_path(JointPath(np.array([Q0, Q0]), blend=True), 1.0, LO, HI)
     assert f.done(1.0) and np.allclose(f.reference(1.0)[0], Q0)
+
+
+def test_a_blend_path_answers_any_time_order_as_a_fresh_follower() -> None:
+    w = np.array([Q0 + 0.05, Q0 + 0.1, Q0 - 0.05, Q0])
+    path = JointPath(w, max_velocity=0.3, blend=True)
+    follower = PathFollower(Q0)
+    follower.set_path(path, 0.0, LO, HI)
+    rng = np.random.default_rng(2)
+    for t in np.concatenate([np.linspace(0.0, 3.0, 200), rng.uniform(0.0, 3.0, 100)]).tolist():
+        fresh = PathFollower(Q0)
+        fresh.set_path(path, 0.0, LO, HI)
+        q, qd = follower.reference_lists(t)
+        assert (q, qd) == fresh.reference_lists(t)
