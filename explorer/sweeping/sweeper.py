@@ -416,6 +416,7 @@ class Sweeper:
                 s.span = span
                 s.normal = self._normal(s, centers)
                 continue
+            n = None
             if within and thick is not None:
                 n = self._normal(s, centers)
                 within = bool(np.all(np.isfinite(n))) and thickness(centers, n) <= thick
@@ -423,7 +424,7 @@ class Sweeper:
                 s.status = SetStatus.LOCALIZED
                 s.span = span
                 s.t_closed = t
-                s.normal = self._normal(s, centers)
+                s.normal = self._normal(s, centers) if n is None else n
                 self.map.set_states(grid.unlinear(s.voxels), State.CONTACT)
                 localized.append(s.id)
         return localized
