@@ -58,22 +58,18 @@ class _Watch(Strategy):
             self.digest.update(repr(out).encode())
             return out
         if isinstance(out, JointSetpoint):
-            if np.any(out.q < self._lo - 1e-9) or np.any(out.q > self._hi + 1e-9):
-                self.problems.append("a JointSetpoint leaves the arm's joint limits")
-            self.commands += 1
-            self.digest.update(out.q.tobytes())
-            self.digest.update(out.qd.tobytes())
-            return out
-        if not isinstance(out, JointPath):
+            w, more = out.q, out.qd
+        elif isinstance(out, JointPath):
+            w, more = out.waypoints, np.array([out.max_velocity, out.max_acceleration])
+        else:
             self.problems.append(f"next_command returned {type(out).__name__}, not a JointPath, "
                                  "a JointSetpoint, None or DONE")
             return None
-        w = out.waypoints
         if np.any(w < self._lo - 1e-9) or np.any(w > self._hi + 1e-9):
-            self.problems.append("a JointPath leaves the arm's joint limits")
+            self.problems.append(f"a {type(out).__name__} leaves the arm's joint limits")
         self.commands += 1
         self.digest.update(w.tobytes())
-        self.digest.update(np.array([out.max_velocity, out.max_acceleration]).tobytes())
+        self.digest.update(more.tobytes())
         return out
 
 

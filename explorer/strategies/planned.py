@@ -435,6 +435,5 @@ class PlannedStrategy(Strategy[PlannedOptions]):
                      time_by_motion={k: round(v, 3) for k, v in
                                      sorted(self.probes.time_by_kind.items())})
             if self.probes.stroking is not None:
-                d.update(strokes={**self.probes.stroking.stats(),
-                                  "retraces": self.probes.stroke_retraces})
+                d.update(strokes=self.probes.stroking.stats())
         return d

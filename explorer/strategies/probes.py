@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from explorer.runtime.planning_view import SweeperMapView
 from explorer.runtime.strategy import StrategyContext, Tick
+from explorer.strategies.lanes import lean_of
 from explorer.strategies.motions import (
     Clearance,
     decimate,
@@ -131,7 +132,7 @@ class ProbeExecutor:
         self.stroke_normal = self.stroke_q0 = self.stroke_back = np.zeros(3)
         self.raster_side, self.raster_done, self.raster_offset = 1.0, 0, np.zeros(3)
         self.time_by_kind: dict[str, float] = {}  # simulated time [s] by motion kind
-        self._waited = self.stroke_retraces = 0  # ticks waited for a release; retraces
+        self._waited = 0  # ticks the next guarded move has waited for a release
 
     @property  # see the class doc; clearing it forgets touch_depth
     def touched(self) -> bool:  # noqa: D102
@@ -157,9 +158,7 @@ class ProbeExecutor:
             a = -Z_AXIS
             e = np.cross(d, Z_AXIS) if abs(d[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
         elif site.top:
-            h = site.p - 0.5 * (self.lo + self.hi) if site.lean is None else site.lean.copy()
-            h[2] = 0.0
-            h = h / np.linalg.norm(h) if np.linalg.norm(h) > 1e-6 else np.array([-1.0, 0.0, 0.0])
+            h = lean_of(site, self.lo, self.hi)
             beta = o.top_tilt + var.roll
             a = np.cos(beta) * d + np.sin(beta) * h  # tip leans outwards, arm over the object
             e = np.cross(h, Z_AXIS)

@@ -59,7 +59,6 @@ class StrokeHost(Protocol):
     stroke_normal: NDArray[np.float64]
     stroke_q0: NDArray[np.float64]
     stroke_back: NDArray[np.float64]
-    stroke_retraces: int
     probe_frame: tuple[NDArray, NDArray, NDArray] | None
     probe_site: Site | None
     raster_side: float
@@ -119,6 +118,7 @@ class StrokePhase:
         self.time_total = 0.0  # time [s] spent stroking
         self.ended_by: dict[str, int] = {"length": 0, "lost": 0, "clearance": 0, "limit": 0,
                                          "turn": 0}
+        self.retraces = 0  # strokes whose way back was the way they came
         self._dt = time_step
 
     def start(self, q_ref: NDArray[np.float64], normal: NDArray[np.float64],
@@ -137,7 +137,6 @@ class StrokePhase:
             t = -(Z_AXIS - float(Z_AXIS @ normal) * normal)
             t /= float(np.linalg.norm(t))
         self.controller.start(q_ref, t, normal, length)
-        self.normal = np.asarray(normal, dtype=np.float64)
         self.q_start = np.asarray(q_ref, dtype=np.float64).copy()
         self.q_ref = self.q_start.copy()
         self.trace = [self.q_start.copy()]
@@ -180,20 +179,13 @@ class StrokePhase:
         self.active = False
         self.ended_by[why] += 1
 
-    def displacement(self) -> NDArray[np.float64]:
-        """How far [m] the distal link's frame moved, start to now, in the face's plane."""
-        p0 = distal_pose(self.kin, self.q_start)[:3, 3]
-        p1 = distal_pose(self.kin, self.q_ref)[:3, 3]
-        d = p1 - p0
-        return d - (d @ self.normal) * self.normal
-
     def stats(self) -> dict[str, object]:
         """JSON-ready: strokes, travel [m], time [s], mean speed [m/s], how they ended."""
         return {"strokes": self.strokes, "travelled_m": self.travelled_total,
                 "time_s": self.time_total,
                 "mean_speed_m_s": (self.travelled_total / self.time_total
                                    if self.time_total > 0 else None),
-                "ended_by": dict(self.ended_by)}
+                "ended_by": dict(self.ended_by), "retraces": self.retraces}
 
 
 def stroke_phase(ctx: StrategyContext, clear: Clearance, o: ProbeOptions) -> StrokePhase | None:
@@ -301,7 +293,7 @@ def after_stroke(ex: StrokeHost, q: NDArray[np.float64]) -> JointPath:
         plan[0].kind, plan[1].kind = "lift", "return"
         plan[1].velocity = ex.v_fast  # off the face, on the way out: the rigid bodies checked
     else:
-        ex.stroke_retraces += 1
+        ex.stroking.retraces += 1
         back = np.vstack([q[None, :], np.asarray(ex.stroking.trace[::-1]), ex.stroke_back])
         plan = [Segment(back, ex.v_slow, False, "retrace")]
     ex.set_plan(plan[1:])
