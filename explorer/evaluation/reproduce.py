@@ -97,15 +97,14 @@ REPRODUCTION_PENETRATION = 0.0002
 
 def reproduction_margin(noise: str) -> float:
     """The sweeper margin [m] of the reproduction: the noise bound plus its penetration."""
-    from explorer.runtime.episode import PENETRATION_BOUND, sweeper_margin
+    from explorer.runtime.episode import sweeper_margin
     from robots.finger import FingerSpec
     from robots.kinematics import FingerArmKinematics
     from sim.noise import NoiseModel
 
     spec = FingerSpec()
-    full = sweeper_margin(NoiseModel.from_name(noise), FingerArmKinematics(spec),
-                          list(spec.shapes))
-    return full - PENETRATION_BOUND + REPRODUCTION_PENETRATION
+    return sweeper_margin(NoiseModel.from_name(noise), FingerArmKinematics(spec),
+                          list(spec.shapes), REPRODUCTION_PENETRATION)
 
 
 def episode_config(name: str, budget: float = 600.0, noise: str = "none", seed: int = 0

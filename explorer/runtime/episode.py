@@ -58,10 +58,11 @@ STEADY_WINDOW = 0.05
 MOTION_SLACK = 0.0001
 
 
-def sweeper_margin(noise: NoiseModel, kin: FingerArmKinematics, links: list[str]) -> float:
-    """Margin [m] that covers the worst-case link error of ``noise`` plus penetration."""
+def sweeper_margin(noise: NoiseModel, kin: FingerArmKinematics, links: list[str],
+                   penetration: float = PENETRATION_BOUND) -> float:
+    """Margin [m] that covers the worst-case link error of ``noise`` plus ``penetration`` [m]."""
     bounds = worst_case_link_error(noise, kin)
-    return float(max(bounds.get(n, 0.0) for n in links) + PENETRATION_BOUND)
+    return float(max(bounds.get(n, 0.0) for n in links) + penetration)
 
 
 def object_bounds(world: World) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
