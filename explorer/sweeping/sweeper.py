@@ -68,11 +68,13 @@ class SweeperOptions:
             :attr:`explorer.map.link_voxels.LinkVoxelizer.inside_margin`.
         thickness_threshold: when given, a set localizes only when, besides its
             span, its extent along its surface normal estimate (the finger's normal
-            there, reversed: :meth:`Sweeper._normal`) is at most this [m]: a set
-            narrowed to a sheet or a line on the surface, not one that still holds
-            voxels off the surface beside the finger (which a 40 mm span admits:
-            they put Contact voxels 15-30 mm off the object). A set whose normal
-            cannot be estimated does not localize. None: the span alone (the paper).
+            there, reversed: :meth:`Sweeper._normal`) is at most this [m] more than
+            a flat surface pressed on the link leaves (``2 margin + res |n|_1``:
+            :meth:`Sweeper._thin`): a set narrowed to a sheet or a line on the
+            surface, not one that still holds voxels off the surface beside the
+            finger (which a 40 mm span admits: they put Contact voxels 15-30 mm off
+            the object). A set whose normal cannot be estimated does not localize.
+            None: the span alone (the paper).
     """
 
     margin: float = 0.0005
@@ -419,7 +421,7 @@ class Sweeper:
             n = None
             if within and thick is not None:
                 n = self._normal(s, centers)
-                within = bool(np.all(np.isfinite(n))) and thickness(centers, n) <= thick
+                within = self._thin(centers, n, thick)
             if within:
                 s.status = SetStatus.LOCALIZED
                 s.span = span
@@ -428,6 +430,22 @@ class Sweeper:
                 self.map.set_states(grid.unlinear(s.voxels), State.CONTACT)
                 localized.append(s.id)
         return localized
+
+    def _thin(self, centers: NDArray[np.float64], n: NDArray[np.float64],
+              threshold: float) -> bool:
+        """Whether the set is a sheet or a line: ``threshold`` [m] or less thicker than flat.
+
+        A flat surface pressed on a face of the link leaves the voxels whose centres lie
+        within ``margin + r`` of that face (``r``: half a voxel's extent along the
+        normal ``n``, ``0.5 res |n|_1``: a tilted face meets a staircase of voxels), so
+        such a sheet is ``2 margin + res |n|_1`` thick along ``n``, one voxel for an
+        axis-aligned face and no margin. Needs a finite ``n``.
+        """
+        if not np.all(np.isfinite(n)):
+            return False
+        res, m = self.map.resolution, self.options.margin
+        flat = 2.0 * m + res * float(np.abs(n).sum())
+        return thickness(centers, n) <= threshold + flat - res
 
     def _normal(self, s: ContactSet, centers: NDArray[np.float64]) -> NDArray[np.float64]:
         """Object surface normal: the finger's outward surface normal there, reversed.

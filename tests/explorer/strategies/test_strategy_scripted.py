@@ -40,13 +40,13 @@ def test_registered() -> None:
 
 #: Shapes on which the pokes of ``scripted`` localize no contact set in 60 s (seed 0, no
 #: noise), measured. Since a set must also be thin along its normal to localize
-#: (``EpisodeConfig.contact_thickness``, 2 voxels), a poke's sets, which keep the voxels
-#: beside the finger that no motion swept, stay open; the sphere and the L-block localized
-#: sets before that rule. ``planned`` strokes, and does localize on all five.
+#: (``EpisodeConfig.contact_thickness``, 2 voxels more than a flat contact leaves), a
+#: poke's sets, which keep the voxels beside the finger that no motion swept, stay open.
+#: The sphere and the L-block localized no set while the rule asked for 2 voxels in all
+#: (a tilted pad's sheet is thicker than that); they localize 1 and 2 sets now.
+#: ``planned`` strokes, and does localize on all five.
 _NO_LOCALIZED = {
     "u_channel": "10 contacts, every set open (9 before the thickness rule)",
-    "sphere": "12 contacts, every set open",
-    "l_block": "6 contacts, every set open",
 }
 
 
@@ -71,11 +71,12 @@ def test_safe_sound_and_localizes(name: str) -> None:
 #: of them (the issue after "honest ground" is the one that covers the surface).
 #: Before, with the true box: box, cylinder and U-channel within 2 mm, sphere 3.7,
 #: L-block 23.3. After the thickness rule (``EpisodeConfig.contact_thickness``: a set must
-#: also be 2 voxels thin along its normal to localize) the box and the cylinder meet it
-#: (0.0 mm: one thin set each; before, 12.0 mm each), and the other three localize no set
-#: in 60 s, so they have no contact error to meet it with.
-_ERROR_GAP = {"sphere": "no Contact voxel (19.4 mm before the thickness rule)",
-              "l_block": "no Contact voxel (24.0 mm before)",
+#: also be thin along its normal to localize) the box and the cylinder meet it (one thin
+#: set each; before, 12.0 mm each). Since the rule allows for a tilted pad's staircase of
+#: voxels and the margin, the sphere and the L-block localize sets again, 5.6 and
+#: 5.0 mm off; the U-channel localizes none.
+_ERROR_GAP = {"sphere": "5.6 mm (1 set; 19.4 mm before the thickness rule)",
+              "l_block": "5.0 mm (2 sets; 24.0 mm before)",
               "u_channel": "no Contact voxel (15.0 mm before)"}
 
 

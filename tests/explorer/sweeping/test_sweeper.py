@@ -7,7 +7,7 @@ from explorer.evaluation.solids import Solid
 from explorer.evaluation.soundness import strict_soundness_violations
 from explorer.exceptions import InvalidInputError
 from explorer.map.voxel_map import Grid, State, VoxelMap
-from explorer.sweeping.contact_sets import SetStatus
+from explorer.sweeping.contact_sets import ContactSet, SetStatus
 from explorer.sweeping.sweeper import Sweeper, SweeperOptions
 from robots.exceptions import InvalidPoseError
 from robots.poses import make_pose, random_rotation, rotation_about
@@ -337,3 +337,41 @@ def test_a_set_localizes_by_its_thickness_along_the_normal_only_once_it_is_a_lin
 def test_the_thickness_threshold_is_checked():
     with pytest.raises(InvalidInputError, match="thickness_threshold"):
         SweeperOptions(thickness_threshold=-1.0)
+
+
+def _tilted_pad(clear_from: int, margin: float) -> ContactSet:
+    """A pad tilted 20 deg pressed on a plane, after sweeping the space above it.
+
+    The finger (1 mm voxels, 20 x 20 x 60 mm) lies with its pad (the -x face) on a
+    plane through the origin tilted 20 deg from the grid's axes. Before the contact
+    it swept out of contact the space from ``clear_from`` mm off the pad outwards,
+    the finger's width and more to either side and past both ends.
+    """
+    res = 0.001
+    vmap = VoxelMap(Grid((-0.07, -0.04, -0.05), res, (140, 80, 100)))
+    finger = Box((0.020, 0.020, 0.060))
+    R = rotation_about([0, 1, 0], np.deg2rad(70.0))  # z along the plane, x off it
+    off, along, across = R[:, 0], R[:, 2], R[:, 1]
+    sw = Sweeper(vmap, {"distal": finger}, ["distal"],
+                 SweeperOptions(margin=margin, reopen_distance=None, span_threshold=0.1,
+                                thickness_threshold=2 * res))  # fmt: skip
+    t = 0.0
+    for k in range(clear_from, 24, 2):
+        for a in (-0.02, 0.0, 0.02):
+            for b in (-0.016, 0.0, 0.016):
+                t += 0.01
+                p = (0.010 + 0.001 * k) * off + a * along + b * across
+                sw.update({"distal": make_pose(R, p)}, False, t)
+    sw.update({"distal": make_pose(R, 0.010 * off)}, True, t + 0.01)  # pad on the plane
+    return sw.sets[0]
+
+
+def test_a_tilted_pad_on_a_cleared_plane_localizes_as_a_sheet():
+    # the sheet is a staircase along the tilted pad, 2 margins + |n|_1 voxels thick
+    # (about 2.3 mm here): over 2 voxels, but as thin as a flat contact can leave it
+    s = _tilted_pad(clear_from=0, margin=0.0005)
+    assert s.status is SetStatus.LOCALIZED
+    np.testing.assert_allclose(s.normal, rotation_about([0, 1, 0], np.deg2rad(70.0))[:, 0],
+                               atol=0.2)
+    # the space within 3 mm of the plane left unswept: 3 voxels thicker, still open
+    assert _tilted_pad(clear_from=3, margin=0.0005).status is SetStatus.OPEN
