@@ -14,7 +14,7 @@ nothing. The grasp strategy lays out its own sites (:mod:`explorer.strategies.gr
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -122,6 +122,22 @@ def face_sites(lo: NDArray[np.float64], hi: NDArray[np.float64],
                 p[2] = hi[2] - level * height
                 sites.append(Site(p, -n, False))
     return sites
+
+
+def refined_layout(options: FaceLayoutOptions, level: int) -> FaceLayoutOptions:
+    """The layout ``level`` times denser than ``options``' (``level`` 0: it).
+
+    Each level adds two sites across every face's grid and two side levels, spread
+    from 0.1 to 0.9 of the height (the lower ones are reached once the space above
+    them has been emptied).
+    """
+    if level <= 0:
+        return options
+    nx, ny = options.top_grid
+    k = 2 * level
+    levels = tuple(float(f) for f in np.linspace(0.1, 0.9, len(options.side_levels) + k))
+    return replace(options, top_grid=(nx + k, ny + k),
+                   side_columns=options.side_columns + k, side_levels=levels)
 
 
 def probe_variants(roll: float, side: float) -> list[Variant]:

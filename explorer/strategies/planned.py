@@ -52,7 +52,7 @@ from numpy.typing import NDArray
 from explorer.runtime.planning_view import SweeperMapView
 from explorer.runtime.strategy import Strategy, StrategyContext, Tick
 from explorer.strategies.lanes import Lanes
-from explorer.strategies.layouts import face_sites, probe_variants, start_probes
+from explorer.strategies.layouts import face_sites, probe_variants, refined_layout, start_probes
 from explorer.strategies.scripted import ScriptedOptions
 from explorer.strategies.sites import Z_AXIS, Segment, Site, Variant
 from explorer.sweeping.contact_sets import SetStatus
@@ -98,6 +98,10 @@ class PlannedOptions(ScriptedOptions):
         transfer_check_step: joint step [rad] at which OMPL transfers are checked
             against the object's box (no point of the finger moves more than about a
             millimetre between checks).
+        refine: when no candidate is left, lay out the prior's sites again, one level
+            denser (:func:`~explorer.strategies.layouts.refined_layout`), up to this
+            many times; a new site within ``lane_spacing / 2`` of an earlier one is
+            left out.
 
     ``planned`` strokes by default: ``stroke`` 0.12 m, ``blend`` and ``stroke_follow``
     100 rad/m (:class:`~explorer.strategies.probe_options.ProbeOptions`; ``stroke=0``
@@ -131,13 +135,14 @@ class PlannedOptions(ScriptedOptions):
     idle_ticks: int = 240
     cost_resolution: float = 0.05
     transfer_check_step: float = 0.001
+    refine: int = 3
 
     def validate(self) -> None:  # noqa: D102
         super().validate()
         self.require_positive("plan_time", "plan_checks", "candidates", "screen", "forbidden",
                               "follow_step", "follow_limit", "max_attempts", "cost_resolution",
                               "transfer_check_step")
-        self.require_at_least(0.0, "follow_inset", "idle_ticks")
+        self.require_at_least(0.0, "follow_inset", "idle_ticks", "refine")
         PlannerOptions(planner=self.planner, time_budget=self.plan_time)  # a bad name fails here
 
 
@@ -175,6 +180,7 @@ class PlannedStrategy(Strategy[PlannedOptions]):
         self._sweeper: Sweeper | None = None
         self._view: SweeperMapView | None = None
         self._prior = [i for i in range(len(self._sites_list))]
+        self._refined = 0  # denser layouts added to the prior (``refine``)
         self._followups: list[Site] = []
         self._lanes = Lanes(self._lo, self._hi, o.lane_spacing, o.follow_inset)
         self._last: tuple[Site, float] | None = None  # the last probe chosen, its lane side
@@ -288,7 +294,8 @@ class PlannedStrategy(Strategy[PlannedOptions]):
         if not solved:
             self.stats["no_candidate"] += 1
             self.planning_times.append(time.perf_counter() - t0)
-            self._idle = self.options.idle_ticks
+            if not self._refine():
+                self._idle = self.options.idle_ticks
             return None
         scores = [self._score(context, c[4]) for c in solved]
         kind, site, var, idx, plan, frame = solved[int(np.argmin(scores))]
@@ -308,6 +315,22 @@ class PlannedStrategy(Strategy[PlannedOptions]):
         self.stats["paths"] += 1
         self.planning_times.append(time.perf_counter() - t0)
         return plan
+
+    def _refine(self) -> bool:
+        """Add the next denser layout's new sites to the prior; False when none is left."""
+        o = self.options
+        while self._refined < o.refine:
+            self._refined += 1
+            near = 0.5 * o.lane_spacing
+            old = [s.p for s in self._sites_list]
+            new = [s for s in face_sites(self._lo, self._hi, refined_layout(o, self._refined))
+                   if all(np.linalg.norm(s.p - p) >= near for p in old)]
+            if new:
+                self._prior += list(range(len(self._sites_list), len(self._sites_list) + len(new)))
+                self._sites_list += new
+                self.stats["refined"] = self._refined
+                return True
+        return False
 
     def _preselect(self, context: CostContext | None,
                    pool: list[tuple[str, Site, Variant, int | None]]

@@ -21,6 +21,7 @@ import pytest
 from explorer.evaluation.episodes import EpisodeResult, run_episode
 from explorer.runtime.config import EpisodeConfig
 from explorer.strategies import make_strategy
+from explorer.strategies.layouts import refined_layout
 from explorer.strategies.planned import DEFAULT_COST, PlannedStrategy
 from explorer.strategies.sites import Variant
 from planners.exceptions import UnknownPlannerError
@@ -79,6 +80,29 @@ def test_follow_up_sites_lie_on_the_tangent_plane_and_face_the_surface() -> None
     assert s._sites_around(c, np.array([0.0, 0.0, -1.0])) == []  # facing down: unreachable
     s._visited.append(c + s.options.follow_step * np.array([0.0, 1.0, 0.0]))
     assert len(s._sites_around(c, np.array([1.0, 0.0, 0.0]))) == 3  # a visited one is skipped
+
+
+def test_a_prior_run_out_is_laid_out_again_denser_without_repeating_a_site() -> None:
+    s = _ready_strategy()
+    o = s.options
+    assert refined_layout(o, 0) is o
+    dense = refined_layout(o, 1)
+    assert dense.top_grid == (o.top_grid[0] + 2, o.top_grid[1] + 2)
+    assert dense.side_columns == o.side_columns + 2
+    assert len(dense.side_levels) == len(o.side_levels) + 2
+    first = len(s._sites_list)
+    s._prior = []  # every site of the first layout tried
+    for level in range(1, o.refine + 1):
+        before = len(s._sites_list)
+        assert s._refine()
+        assert s.stats["refined"] == level
+        assert s._prior == list(range(before, len(s._sites_list)))
+        s._prior = []
+    assert not s._refine()  # ``refine`` levels, and no more
+    assert len(s._sites_list) > 3 * first
+    ps = np.array([site.p for site in s._sites_list])
+    gaps = np.linalg.norm(ps[:, None] - ps[None], axis=2) + np.eye(len(ps))
+    assert gaps.min() >= 0.5 * o.lane_spacing  # no new site on top of an earlier one
 
 
 def test_the_cost_plug_in_ranks_the_probes() -> None:
