@@ -152,9 +152,10 @@ class EpisodeConfig:
         margin: sweeper safety margin [m]; None derives it from the noise bound
             and the simulator's penetration bound.
         span_threshold: contact-set extent classified as localized [m].
-        contact_thickness: a set localizes only when, besides its span, it is at
-            most this many voxels thicker than a flat contact leaves a sheet (a sheet
-            or line on the surface; ``SweeperOptions.thickness_threshold`` in
+        contact_thickness: a set localizes only when, besides its span, its extent
+            along its normal estimate is at most this many voxels beyond what a flat
+            contact leaves (two margins, and a tilted face's staircase: a sheet or
+            line on the surface; ``SweeperOptions.thickness_threshold`` in
             :mod:`explorer.sweeping.sweeper`); None: the span alone, as the paper.
         tip_margin: extra sweeper margin [m] at the distal link's tip while no
             contact is detected (:class:`explorer.sweeping.sweeper.SweeperOptions`), against

@@ -152,3 +152,21 @@ def thickness(centers: NDArray[np.float64], normal: NDArray[np.float64]) -> floa
         return 0.0
     d = np.asarray(centers, dtype=np.float64) @ np.asarray(normal, dtype=np.float64)
     return float(d.max() - d.min())
+
+
+def sheet_within(centers: NDArray[np.float64], normal: NDArray[np.float64], threshold: float,
+                 margin: float, resolution: float) -> bool:
+    """Whether voxel ``centers`` are a sheet or a line, ``threshold`` [m] thick beyond flat.
+
+    Their extent along the unit ``normal`` must be at most ``threshold`` plus what a
+    flat contact adds to one layer of voxels (whose centres differ by nothing along an
+    axis-aligned normal): two ``margin`` (the band the sweeper keeps on either side of
+    a link's face) and, along a tilted normal, ``resolution (|normal|_1 - 1)`` (a plane
+    passes through a staircase of voxels whose centres spread over up to
+    ``|normal|_1`` voxels along it). False for a normal that is not finite.
+    """
+    n = np.asarray(normal, dtype=np.float64)
+    if not np.all(np.isfinite(n)):
+        return False
+    flat = 2.0 * margin + resolution * (float(np.abs(n).sum()) - 1.0)
+    return thickness(centers, n) <= threshold + flat

@@ -28,7 +28,7 @@ from explorer.exceptions import InvalidInputError
 from explorer.map.link_voxels import LinkVoxelizer
 from explorer.map.voxel_map import State, VoxelMap, candidate_box
 from explorer.sweeping.contact_model import FrictionCone, TorqueReading
-from explorer.sweeping.contact_sets import ContactSet, SetStatus, freeze, span_within, thickness
+from explorer.sweeping.contact_sets import ContactSet, SetStatus, freeze, sheet_within, span_within
 from robots.poses import as_pose_fast, invert
 from robots.shapes import Box, Shape
 
@@ -69,12 +69,11 @@ class SweeperOptions:
         thickness_threshold: when given, a set localizes only when, besides its
             span, its extent along its surface normal estimate (the finger's normal
             there, reversed: :meth:`Sweeper._normal`) is at most this [m] more than
-            a flat surface pressed on the link leaves (``2 margin + res |n|_1``:
-            :meth:`Sweeper._thin`): a set narrowed to a sheet or a line on the
-            surface, not one that still holds voxels off the surface beside the
-            finger (which a 40 mm span admits: they put Contact voxels 15-30 mm off
-            the object). A set whose normal cannot be estimated does not localize.
-            None: the span alone (the paper).
+            a flat contact leaves (:func:`~.contact_sets.sheet_within`): a sheet or a
+            line on the surface, not a set that still holds voxels off the surface
+            beside the finger (a 40 mm span admits those: they put Contact voxels
+            15-30 mm off the object). A set whose normal cannot be estimated does
+            not localize. None: the span alone (the paper).
     """
 
     margin: float = 0.0005
@@ -406,7 +405,7 @@ class Sweeper:
         localized = []
         thr = self.options.span_threshold
         thick = self.options.thickness_threshold
-        if thick is not None:  # centres of a sheet one voxel thick differ by one voxel
+        if thick is not None:  # float slack: centres of whole voxels differ by whole voxels
             thick = thick + 1e-9
         for s in self._sets:
             if not s.dirty or s.status not in (SetStatus.OPEN, SetStatus.LOCALIZED):
@@ -421,7 +420,8 @@ class Sweeper:
             n = None
             if within and thick is not None:
                 n = self._normal(s, centers)
-                within = self._thin(centers, n, thick)
+                within = sheet_within(centers, n, thick, self.options.margin,
+                                        self.map.resolution)
             if within:
                 s.status = SetStatus.LOCALIZED
                 s.span = span
@@ -430,22 +430,6 @@ class Sweeper:
                 self.map.set_states(grid.unlinear(s.voxels), State.CONTACT)
                 localized.append(s.id)
         return localized
-
-    def _thin(self, centers: NDArray[np.float64], n: NDArray[np.float64],
-              threshold: float) -> bool:
-        """Whether the set is a sheet or a line: ``threshold`` [m] or less thicker than flat.
-
-        A flat surface pressed on a face of the link leaves the voxels whose centres lie
-        within ``margin + r`` of that face (``r``: half a voxel's extent along the
-        normal ``n``, ``0.5 res |n|_1``: a tilted face meets a staircase of voxels), so
-        such a sheet is ``2 margin + res |n|_1`` thick along ``n``, one voxel for an
-        axis-aligned face and no margin. Needs a finite ``n``.
-        """
-        if not np.all(np.isfinite(n)):
-            return False
-        res, m = self.map.resolution, self.options.margin
-        flat = 2.0 * m + res * float(np.abs(n).sum())
-        return thickness(centers, n) <= threshold + flat - res
 
     def _normal(self, s: ContactSet, centers: NDArray[np.float64]) -> NDArray[np.float64]:
         """Object surface normal: the finger's outward surface normal there, reversed.
