@@ -46,9 +46,11 @@ class PlannedOptions(ScriptedOptions):
     ``planned`` strokes by default: ``stroke`` 0.12 m, ``blend`` and ``stroke_follow``
     100 rad/m (:class:`~explorer.strategies.probe_options.ProbeOptions`; ``stroke=0``
     gives the guarded pokes of ``scripted``). Measured on 15 tuning shapes (the five
-    shipped ones, ``gen:FAMILY:0-1``), 60 s, seed 0: median ``coverage_5mm`` 0.081 against
-    0.000 for pokes (whose sets are not thin enough to localize), 0 cube violations and 0
-    rigid collisions either way.
+    shipped ones, ``gen:FAMILY:0-1``), seed 0, no noise: median ``coverage_5mm`` 0.106 in
+    60 s and 0.465 in 300 s (where the prior, ``refine``, is laid out again denser once
+    its sites are used up), 0 rigid collisions; in 300 s one of the 15 maps was unsound
+    (``gen:extrusion:0``: the simulated finger slipped into the concave triangle mesh
+    unsensed, see the issue notes).
 
     With strokes (``stroke``), a probe that touched is followed by its lanes, the
     probe shifted ``lane_spacing`` [m] across the stroke to either side
