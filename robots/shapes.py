@@ -218,13 +218,18 @@ class Mesh(Shape):
     after construction. Coincident vertices are merged unless merging them would
     open the surface (two bodies touching along an edge keep their own vertices).
     ``repaired`` is a one-line note of what :func:`robots.mesh_repair.repair_mesh`
-    did to make a file a solid (None if the file was one).
+    did to make a file a solid (None if the file was one). ``pieces``, where the
+    mesh's maker knows them, are convex parts whose union is exactly the solid, each
+    as the points it is the hull of (a simulator collides a concave mesh as them;
+    None: not known).
     """
 
     vertices: NDArray[np.float64]
     faces: NDArray[np.int64]
     source: str | None = None
     repaired: str | None = None
+    pieces: tuple[NDArray[np.float64], ...] | None = field(default=None, repr=False,
+                                                           compare=False)
     _cache: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
     kind: ClassVar[str] = "mesh"
 
@@ -257,6 +262,14 @@ class Mesh(Shape):
         f.setflags(write=False)
         object.__setattr__(self, "vertices", v)
         object.__setattr__(self, "faces", f)
+        if self.pieces is not None:
+            object.__setattr__(self, "pieces", _checked_pieces(self.pieces, where))
+
+    def scaled(self, factor: float) -> Mesh:
+        """A copy with every coordinate (of the mesh and its pieces) times ``factor``."""
+        pieces = None if self.pieces is None else tuple(p * factor for p in self.pieces)
+        return Mesh(self.vertices * factor, self.faces, source=self.source,
+                    repaired=self.repaired, pieces=pieces)
 
     @classmethod
     def from_trimesh(cls, tm: trimesh.Trimesh, source: str | None = None) -> Mesh:
@@ -336,6 +349,21 @@ class Mesh(Shape):
         return self._cache[key]
 
 
+def _checked_pieces(pieces: tuple[ArrayLike, ...], where: str
+                    ) -> tuple[NDArray[np.float64], ...]:
+    out = []
+    for piece in pieces:
+        a = np.array(piece, dtype=np.float64, copy=True)
+        if a.ndim != 2 or a.shape[1] != 3 or len(a) < 4 or not np.all(np.isfinite(a)):
+            raise InvalidShapeError(f"mesh{where}: a convex piece must be (n>=4, 3) finite "
+                                    f"points, got {a.shape}")
+        a.setflags(write=False)
+        out.append(a)
+    if not out:
+        raise InvalidShapeError(f"mesh{where}: pieces, if given, are at least one")
+    return tuple(out)
+
+
 def l_block(
     leg_x: float = 0.06, leg_y: float = 0.06, width: float = 0.025, height: float = 0.08
 ) -> Mesh:
@@ -359,6 +387,10 @@ def u_channel(
 
 
 def _prism(polygon: NDArray, triangles: NDArray, height: float, name: str) -> Mesh:
-    tm = trimesh.creation.extrude_triangulation(polygon, triangles, _positive("height", height))
-    tm.apply_translation([0.0, 0.0, -0.5 * height])
-    return Mesh.from_trimesh(tm, source=name)
+    h = _positive("height", height)
+    tm = trimesh.creation.extrude_triangulation(polygon, triangles, h)
+    tm.apply_translation([0.0, 0.0, -0.5 * h])
+    # one triangular prism per triangle of the section: convex, and together the solid
+    pieces = tuple(np.concatenate([np.column_stack([polygon[t], np.full(3, z)])
+                                   for z in (-0.5 * h, 0.5 * h)]) for t in triangles)
+    return Mesh(np.asarray(tm.vertices), np.asarray(tm.faces), source=name, pieces=pieces)

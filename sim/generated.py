@@ -60,6 +60,9 @@ REACH_X, REACH_Y = (0.42, 0.62), (-0.12, 0.12)
 #: The shapes of the ``overhang`` family, taken in turn by seed.
 OVERHANG_VARIANTS = ("mushroom", "bracket", "handle")
 _SEGMENTS = 48  # facets around a generated cylinder or sphere
+#: What a family's builder returns: the solid, its parameters, and convex pieces whose
+#: union is exactly the solid (each as the points it is the hull of; None if convex).
+_Built = tuple[trimesh.Trimesh, dict[str, Any], list[NDArray[np.float64]] | None]
 
 
 @dataclass(frozen=True)
@@ -120,14 +123,16 @@ def generate(family: str, seed: int) -> GeneratedObject:
     shape_seq, place_seq = np.random.SeedSequence([zlib.crc32(family.encode()), seed]).spawn(2)
     rng = np.random.default_rng(shape_seq)
     for _ in range(200):  # rejection: redraw until every bound holds
-        tm, params = _BUILDERS[family](rng, seed)
+        tm, params, pieces = _BUILDERS[family](rng, seed)
         if _acceptable(tm):
             break
     else:  # pragma: no cover - the builders meet the bounds within a few draws
         raise RuntimeError(f"no acceptable {family} object for seed {seed}")
     lo, hi = tm.bounds
-    tm.apply_translation(-0.5 * (lo + hi))
-    mesh = Mesh.from_trimesh(tm, source=f"gen:{family}:{seed}")
+    centre = 0.5 * (lo + hi)
+    tm.apply_translation(-centre)
+    mesh = Mesh(np.asarray(tm.vertices), np.asarray(tm.faces), source=f"gen:{family}:{seed}",
+                pieces=None if pieces is None else tuple(p - centre for p in pieces))
     position, yaw = _placement(mesh, np.random.default_rng(place_seq))
     return GeneratedObject(family, seed, mesh, params, position, yaw)
 
@@ -169,7 +174,7 @@ def _placement(mesh: Mesh, rng: np.random.Generator) -> tuple[tuple[float, float
 # --- the families ----------------------------------------------------------------------------
 
 
-def _superquadric(rng: np.random.Generator, seed: int) -> tuple[trimesh.Trimesh, dict[str, Any]]:
+def _superquadric(rng: np.random.Generator, seed: int) -> _Built:
     """Superellipsoid of semi-axes (a, b, c), exponents e1 (latitude) and e2 (longitude)."""
     axes = rng.uniform(0.5 * MIN_FEATURE + 0.003, 0.5 * MAX_SIZE, 3)
     e1, e2 = rng.uniform(0.1, 1.0, 2)
@@ -189,10 +194,10 @@ def _superquadric(rng: np.random.Generator, seed: int) -> tuple[trimesh.Trimesh,
         axis=-1,
     ).reshape(-1, 3)
     tm = _to_trimesh(mf.Manifold.hull_points(pts))  # e1, e2 <= 1: the solid is convex
-    return tm, {"semi_axes": axes.tolist(), "exponents": [float(e1), float(e2)]}
+    return tm, {"semi_axes": axes.tolist(), "exponents": [float(e1), float(e2)]}, None
 
 
-def _polyhedron(rng: np.random.Generator, seed: int) -> tuple[trimesh.Trimesh, dict[str, Any]]:
+def _polyhedron(rng: np.random.Generator, seed: int) -> _Built:
     """Hull of 6-16 random directions, turned onto its largest face, stretched to a size."""
     n = int(rng.integers(6, 17))
     d = rng.normal(size=(n, 3))
@@ -205,7 +210,7 @@ def _polyhedron(rng: np.random.Generator, seed: int) -> tuple[trimesh.Trimesh, d
     width = _min_width(hull)
     if width < MIN_FEATURE:
         hull.apply_scale(0.0)  # rejected: _acceptable refuses a flat mesh
-    return hull, {"points": n, "size": size.tolist(), "min_width": width}
+    return hull, {"points": n, "size": size.tolist(), "min_width": width}, None
 
 
 def _min_width(hull: trimesh.Trimesh) -> float:
@@ -216,7 +221,7 @@ def _min_width(hull: trimesh.Trimesh) -> float:
     return float((proj.max(axis=0) - proj.min(axis=0)).min())
 
 
-def _extrusion(rng: np.random.Generator, seed: int) -> tuple[trimesh.Trimesh, dict[str, Any]]:
+def _extrusion(rng: np.random.Generator, seed: int) -> _Built:
     """A random convex polygon with 1-3 notches, opened and closed by MIN_FEATURE, extruded."""
     size = rng.uniform(0.07, MAX_SIZE, 2)
     k = int(rng.integers(5, 10))
@@ -246,7 +251,7 @@ def _extrusion(rng: np.random.Generator, seed: int) -> tuple[trimesh.Trimesh, di
     section = section.simplify(1e-5)
     cut = float(section.hull().area() - section.area())
     if cut < MIN_FEATURE * 0.015:  # no notch survived: redraw
-        return trimesh.Trimesh(), {}
+        return trimesh.Trimesh(), {}, None
     height = float(rng.uniform(MIN_FEATURE + 0.005, MAX_SIZE))
     solid = mf.Manifold.extrude(section, height)
     params = {
@@ -256,7 +261,19 @@ def _extrusion(rng: np.random.Generator, seed: int) -> tuple[trimesh.Trimesh, di
         "open_close_radius": r,
         "notch_area": cut,
     }
-    return _to_trimesh(solid), params
+    return _to_trimesh(solid), params, _prisms(section, height)
+
+
+def _prisms(section: mf.CrossSection, height: float) -> list[NDArray[np.float64]]:
+    """The triangles of ``section``, each extruded from z = 0 to ``height``: convex pieces."""
+    polygons = [np.asarray(p, dtype=np.float64) for p in section.to_polygons()]
+    points = np.concatenate(polygons)
+    return [np.concatenate([np.column_stack([points[t], np.full(3, z)]) for z in (0.0, height)])
+            for t in np.asarray(mf.triangulate(polygons))]
+
+
+def _points(solid: mf.Manifold) -> NDArray[np.float64]:
+    return np.asarray(solid.to_mesh64().vert_properties, dtype=np.float64)[:, :3]
 
 
 def _boundary_distance(section: mf.CrossSection, theta: float) -> float:
@@ -274,7 +291,7 @@ def _boundary_distance(section: mf.CrossSection, theta: float) -> float:
     return float(np.linalg.norm(corners, axis=1).max())
 
 
-def _union(rng: np.random.Generator, seed: int) -> tuple[trimesh.Trimesh, dict[str, Any]]:
+def _union(rng: np.random.Generator, seed: int) -> _Built:
     """Two or three primitives, each centred inside the one before, joined by a union."""
     parts: list[mf.Manifold] = []
     params: list[dict[str, Any]] = []
@@ -306,10 +323,10 @@ def _union(rng: np.random.Generator, seed: int) -> tuple[trimesh.Trimesh, dict[s
         )
         centre, half = offset, 0.5 * dims.min() * np.ones(3)  # next centre inside this one
     solid = mf.Manifold.batch_boolean(parts, mf.OpType.Add)
-    return _to_trimesh(solid), {"parts": params}
+    return _to_trimesh(solid), {"parts": params}, [_points(m) for m in parts]
 
 
-def _overhang(rng: np.random.Generator, seed: int) -> tuple[trimesh.Trimesh, dict[str, Any]]:
+def _overhang(rng: np.random.Generator, seed: int) -> _Built:
     """A mushroom, a T-bracket or a block with a handle loop (clearances >= MIN_FEATURE)."""
     variant = OVERHANG_VARIANTS[seed % len(OVERHANG_VARIANTS)]  # each in every 3 seeds
     c = MIN_FEATURE
@@ -327,6 +344,7 @@ def _overhang(rng: np.random.Generator, seed: int) -> tuple[trimesh.Trimesh, dic
             "cap_radius": r_cap,
             "cap_thickness": t_cap,
         }
+        pieces = [stem, cap]
         solid = stem + cap
     elif variant == "bracket":
         stem = rng.uniform(c + 0.005, 0.045, 2)
@@ -344,6 +362,7 @@ def _overhang(rng: np.random.Generator, seed: int) -> tuple[trimesh.Trimesh, dic
             "stem": stem.tolist(),
             "cap_thickness": t_cap,
         }
+        pieces = [post, cap]
         solid = post + cap
     else:
         block = rng.uniform([c + 0.005, c + 0.01, 0.1], [0.05, 0.06, MAX_SIZE])
@@ -363,9 +382,10 @@ def _overhang(rng: np.random.Generator, seed: int) -> tuple[trimesh.Trimesh, dic
             "bar": bar,
             "block": block.tolist(),
         }
-        solid = mf.Manifold.batch_boolean([body, lower, upper, outer], mf.OpType.Add)
+        pieces = [body, lower, upper, outer]
+        solid = mf.Manifold.batch_boolean(pieces, mf.OpType.Add)
     params["variant"] = variant
-    return _to_trimesh(solid), params
+    return _to_trimesh(solid), params, [_points(m) for m in pieces]
 
 
 def _to_trimesh(solid: mf.Manifold) -> trimesh.Trimesh:
@@ -373,9 +393,7 @@ def _to_trimesh(solid: mf.Manifold) -> trimesh.Trimesh:
     return trimesh.Trimesh(np.asarray(m.vert_properties)[:, :3], np.asarray(m.tri_verts))
 
 
-_BUILDERS: dict[
-    str, Callable[[np.random.Generator, int], tuple[trimesh.Trimesh, dict[str, Any]]]
-] = {
+_BUILDERS: dict[str, Callable[[np.random.Generator, int], _Built]] = {
     "superquadric": _superquadric,
     "polyhedron": _polyhedron,
     "extrusion": _extrusion,

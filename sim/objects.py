@@ -16,8 +16,10 @@ A primitive's frame is at its centre (a cylinder's axis along z); a mesh's or
 URDF's frame is the file's own origin. The frame is placed at ``position``,
 rotated by ``yaw`` about z, coordinates multiplied by ``scale``; a position
 of two numbers lifts the object to rest on the table. Every object is static
-(mass 0: it cannot move). Meshes, concave ones included, collide as their exact
-triangle mesh (``GEOM_FORCE_CONCAVE_TRIMESH``), never their convex hull.
+(mass 0: it cannot move). A convex mesh collides as its hull; a concave one as convex
+pieces whose union holds it (:mod:`sim.pieces`: exactly the solid where the mesh's
+maker knows its pieces), never as Bullet's triangle mesh, which is a shell a finger
+can slip through, and never as its convex hull.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from robots.poses import make_pose, rotation_about
 from robots.shapes import Box, Cylinder, Mesh, Shape, Sphere, l_block, u_channel
 from sim.exceptions import ObjectPlacementError, ObjectSpecError
 from sim.generated import check_family_seed, generate
+from sim.pieces import convex_pieces, hull_file
 from sim.world_options import OBJECT_SKIN
 
 #: Object kinds :func:`build_shape` understands.
@@ -48,12 +51,6 @@ MAX_MESH_FACES, MAX_MESH_VERTICES = 174_762, 131_072
 TABLE_TOLERANCE = 1e-6
 
 
-#: How far [m] pybullet's collision surface of a concave (triangle) mesh object lies
-#: outside the mesh: Bullet's 1 mm collision margin, kept for triangles (a box resting
-#: on a meshed cube sits 1.0 mm higher than on a primitive box). A finger link that
-#: pybullet reports 0.48 mm deep in such an object lies 0.52 mm outside the true mesh
-#: (measured on gen:extrusion:100).
-MESH_COLLISION_MARGIN = 0.001
 #: Sides of the prism whose hull stands for a cylinder (it lies inside the true one by
 #: ``radius * (1 - cos(pi / CYLINDER_SIDES))``, which the skin's correction allows for).
 CYLINDER_SIDES = 128
@@ -62,12 +59,12 @@ CYLINDER_SIDES = 128
 def collision_margin(obj: PlacedObject) -> float:
     """How far [m] ``obj``'s collision surface lies outside its true solid.
 
-    The margin it was made with (:attr:`PlacedObject.margin`):
-    :data:`MESH_COLLISION_MARGIN` for a concave mesh, :data:`OBJECT_SKIN` for a box,
-    a sphere and a convex mesh (a cylinder: less the hull's shortfall), 0 for a URDF
-    (whose links are not looked into: its depths are reported as pybullet gives them).
-    A depth into the collision surface less this is the depth into the true solid
-    (exact for a hull grown by a ball; at most that for the cylinder).
+    The margin it was made with (:attr:`PlacedObject.margin`): :data:`OBJECT_SKIN`
+    for a box, a sphere and a mesh (a cylinder: less the hull's shortfall), 0 for a
+    URDF (whose links are not looked into: its depths are reported as pybullet gives
+    them). A depth into the collision surface less this is the depth into the true
+    solid (exact for a hull grown by a ball; at most that for the cylinder, and for a
+    mesh whose pieces came from CoACD, which may reach further out in concave places).
     """
     return obj.margin
 
@@ -147,7 +144,7 @@ def build_shape(spec: Mapping[str, Any]) -> Shape | None:
         if kind in ("l_block", "u_channel"):
             s = _scale(spec, str(kind))
             base = l_block() if kind == "l_block" else u_channel()
-            return Mesh(np.asarray(base.vertices) * s, base.faces, source=str(kind))
+            return base.scaled(s)
         if kind == "generated":
             return _generated(spec)
         if kind == "mesh":
@@ -183,7 +180,7 @@ def _generated(spec: Mapping[str, Any]) -> Mesh:
     s = _scale(spec, f"gen:{family}:{seed}")
     if s == 1.0:
         return mesh  # shared: its signed-distance grids are cached once
-    return Mesh(np.asarray(mesh.vertices) * s, mesh.faces, source=mesh.source)
+    return mesh.scaled(s)
 
 
 def _position(spec: Mapping[str, Any]) -> list[float] | None:
@@ -255,6 +252,7 @@ def _create_shape_body(shape: Shape, position: list[float], quat: list[float],
                        client: int, skin: float) -> tuple[int, float]:
     """The body of ``shape`` and how far [m] its collision surface lies outside it."""
     hull: NDArray[np.float64] | None = None  # the convex solid, as its hull's points
+    compound = False  # a concave mesh's convex pieces
     margin = skin
     if isinstance(shape, Box):
         h = np.asarray(shape.half_extents)
@@ -278,13 +276,13 @@ def _create_shape_body(shape: Shape, position: list[float], quat: list[float],
     elif isinstance(shape, Mesh):
         verts = np.asarray(shape.vertices).tolist()
         idx = np.asarray(shape.faces).reshape(-1).tolist()
-        if _is_convex(shape):  # a convex hull collides as a solid, a triangle soup as shells
+        if _is_convex(shape):
             hull = np.asarray(shape.vertices)
-        else:
-            margin = MESH_COLLISION_MARGIN
-            col = pb.createCollisionShape(pb.GEOM_MESH, vertices=verts, indices=idx,
-                                          flags=pb.GEOM_FORCE_CONCAVE_TRIMESH,
+        else:  # a compound of hulls: a solid (a triangle mesh collides as a shell)
+            col = pb.createCollisionShape(pb.GEOM_MESH,
+                                          fileName=str(hull_file(convex_pieces(shape))),
                                           physicsClientId=client)
+            compound = True
         vis = pb.createVisualShape(pb.GEOM_MESH, vertices=verts, indices=idx,
                                    rgbaColor=[0.2, 0.5, 0.8, 1], physicsClientId=client)
     else:  # pragma: no cover - build_shape only makes the kinds above
@@ -297,7 +295,7 @@ def _create_shape_body(shape: Shape, position: list[float], quat: list[float],
     body = int(pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=col,
                                   baseVisualShapeIndex=vis, basePosition=position,
                                   baseOrientation=quat, physicsClientId=client))
-    if hull is not None:  # Bullet grows a hull by its margin (by default 1 mm)
+    if hull is not None or compound:  # Bullet grows a hull by its margin (by default 1 mm)
         pb.changeDynamics(body, -1, collisionMargin=skin, physicsClientId=client)
     return body, margin
 

@@ -88,8 +88,10 @@ class World:
         rigid_collisions: ground truth, since reset: each rigid link's first touch.
         max_sensing_penetration: ground truth, since reset: the deepest [m] the
             sensing links reached into an object's true solid within the joint
-            limits (pybullet's depth less the object's skin or mesh collision margin,
-            see :func:`~sim.objects.collision_margin`).
+            limits (pybullet's depth less the object's skin, see
+            :func:`~sim.objects.collision_margin`). Read every step from closest-point
+            queries as well as from the contact points, so that a link that gets
+            into an object without a contact is counted too.
         max_sensing_sinking: ground truth, since reset: the same into pybullet's
             collision surface (the solver's sinking, which the skin takes).
 
@@ -324,14 +326,16 @@ class World:
         # Every step, from pybullet's contact manifolds (already computed by the step,
         # so the query is cheap): a contact lasting a single step is not missed.
         self.in_sensing_contact = False
+        (ax, ay), lo, hi = self._fq, self._finger_lo, self._finger_hi
+        at_stop = not (lo[0] <= ax <= hi[0] and lo[1] <= ay <= hi[1])
+        if not at_stop:
+            self._closest_depths()
         points = pb.getContactPoints(bodyA=self.robot, physicsClientId=self._cid)
         if not points:
             if self._active:
                 self._active = set()
             return
         active: set[tuple[int, int]] = set()
-        (ax, ay), lo, hi = self._fq, self._finger_lo, self._finger_hi
-        at_stop = not (lo[0] <= ax <= hi[0] and lo[1] <= ay <= hi[1])
         for p in points:
             other, link, depth = p[2], p[3], self._true_depth(p)
             if other not in self._names:
@@ -352,6 +356,15 @@ class World:
                     self._names[other], max(depth, 0.0)))
             active.add(key)
         self._active = active
+
+    def _closest_depths(self) -> None:
+        # The contact manifold can miss a link that got into an object (a triangle shell
+        # once let one through 2.5 mm deep with no contact point): ask for overlaps too.
+        for obj in self.objects:
+            for p in pb.getClosestPoints(self.robot, obj.body, 0.0, physicsClientId=self._cid):
+                if p[3] in self._sensing:
+                    self.max_sensing_penetration = max(self.max_sensing_penetration,
+                                                       self._true_depth(p))
 
     def _true_depth(self, point: tuple) -> float:
         """How far [m] a pybullet contact point reaches into the other body's true solid."""

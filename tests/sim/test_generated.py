@@ -132,7 +132,9 @@ def test_every_test_object_loads_in_pybullet_where_it_was_placed(family, seed):
         assert obj.placement["family"] == family and obj.placement["seed"] == seed
         np.testing.assert_allclose(obj.placement["position"], g.position, atol=1e-12)
         lo, hi = pb.getAABB(obj.body, -1, physicsClientId=cid)
-        assert lo[2] > -0.002 and hi[2] > 0.9 * g.mesh.to_trimesh().extents[2]
+        # pybullet pads an AABB by 1 mm (a concave mesh's compound of pieces twice: piece
+        # and compound) beyond the skin the collision surface has (and a .obj is read in float32)
+        assert lo[2] > -0.002 - obj.margin - 1e-6 and hi[2] > 0.9 * g.mesh.to_trimesh().extents[2]
     finally:
         pb.disconnect(cid)
 

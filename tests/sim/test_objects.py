@@ -26,7 +26,8 @@ def test_every_object_kind_loads_and_rests_on_the_table(mesh_files):
         assert len(world.objects) == 8
         for obj in world.objects:
             lo, _ = pb.getAABB(obj.body, -1, physicsClientId=world.client)
-            assert lo[2] > -0.002, obj.name  # the AABB carries a small margin
+            # the AABB is padded by 1 mm (a concave mesh's compound twice) past the skin
+            assert lo[2] > -0.002 - obj.margin - 1e-6, obj.name
             if obj.shape is not None:
                 pts = obj.shape.to_trimesh().vertices @ obj.pose[:3, :3].T + obj.pose[:3, 3]
                 assert pts[:, 2].min() == pytest.approx(0.0, abs=1e-9)
@@ -40,18 +41,28 @@ def test_placement_records_what_was_used(mesh_files):
         assert p["position"][2] == pytest.approx(0.06)  # half of the scaled 0.06 m height
 
 
-def test_concave_mesh_collides_as_its_triangles_not_its_hull():
+def test_a_concave_mesh_collides_as_a_solid_not_its_hull_nor_a_shell():
     with World([{"kind": "u_channel", "position": [0.6, 0.0, 0.03]}]) as world:
-        cid = world.client
+        cid, body = world.client, world.objects[0].body
+        skin = world.objects[0].margin
         probe = pb.createMultiBody(
-            0.0, pb.createCollisionShape(pb.GEOM_SPHERE, radius=0.005, physicsClientId=cid),
+            0.0, pb.createCollisionShape(pb.GEOM_SPHERE, radius=0.001, physicsClientId=cid),
             basePosition=[0.6, 0.01, 0.03], physicsClientId=cid)
         # Inside the channel's slot: inside the convex hull, outside the solid.
-        assert pb.getClosestPoints(probe, world.objects[0].body, 0.0, physicsClientId=cid) == ()
-        pb.resetBasePositionAndOrientation(probe, [0.6, -0.007, 0.03], [0, 0, 0, 1],
-                                           physicsClientId=cid)
-        pts = pb.getClosestPoints(probe, world.objects[0].body, 0.0, physicsClientId=cid)
-        assert pts and min(p[8] for p in pts) == pytest.approx(-0.002, abs=1e-4)  # base face
+        assert pb.getClosestPoints(probe, body, 0.0, physicsClientId=cid) == ()
+
+        def depth(y: float) -> float:
+            pb.resetBasePositionAndOrientation(probe, [0.6, y, 0.03], [0, 0, 0, 1],
+                                               physicsClientId=cid)
+            pts = pb.getClosestPoints(probe, body, 0.0, physicsClientId=cid)
+            return -min(p[8] for p in pts) if pts else 0.0
+
+        # The base spans y in [-25, -10] mm. A ball reaching 2 mm into it from the slot:
+        assert depth(-0.011) == pytest.approx(0.002 + skin, abs=1e-6)
+        # and one in its middle, 6.5 mm from either face, where a triangle shell has nothing.
+        # A compound's depth is its deepest piece's: here 3.1 mm, the ball lies on the
+        # diagonal between two of the prisms the section's triangles make.
+        assert depth(-0.0175) > 0.003
 
 
 def test_convexity_test_of_meshes():
@@ -141,12 +152,16 @@ def test_objects_in_the_arms_start_pose_are_rejected(kin):
         World([spec])
 
 
-@pytest.mark.parametrize("form", ["hull", "triangles"])
-def test_a_mesh_collides_a_margin_outside_itself_and_depths_say_so(form):
-    """A small box resting on a meshed cube sits MESH_COLLISION_MARGIN higher than on a box."""
+@pytest.mark.parametrize("form", ["hull", "pieces"])
+def test_bullets_hulls_carry_a_1mm_margin_that_the_objects_replace(form):
+    """A small box rests 1 mm higher on a bare meshed cube than on a primitive box.
+
+    A hull, alone or as pieces of a compound, is grown by Bullet's default 1 mm margin;
+    :func:`~sim.objects.create_object` sets it to the skin (the next test).
+    """
     import trimesh
 
-    from sim.objects import MESH_COLLISION_MARGIN
+    from sim.pieces import hull_file
 
     cid = pb.connect(pb.DIRECT)
     try:
@@ -156,13 +171,16 @@ def test_a_mesh_collides_a_margin_outside_itself_and_depths_say_so(form):
             if kind == "primitive":
                 col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.05] * 3,
                                               physicsClientId=cid)
-            else:
+            elif kind == "hull":
                 tm = trimesh.creation.box([0.1, 0.1, 0.1])
-                extra = {} if form == "hull" else {
-                    "indices": tm.faces.reshape(-1).tolist(),
-                    "flags": pb.GEOM_FORCE_CONCAVE_TRIMESH}
                 col = pb.createCollisionShape(pb.GEOM_MESH, vertices=tm.vertices.tolist(),
-                                              physicsClientId=cid, **extra)
+                                              physicsClientId=cid)
+            else:  # two halves
+                half = np.asarray(trimesh.creation.box([0.05, 0.1, 0.1]).vertices)
+                shift = np.array([0.025, 0.0, 0.0])
+                path = hull_file((half - shift, half + shift))
+                col = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(path),
+                                              physicsClientId=cid)
             pb.createMultiBody(0, col, basePosition=[0, 0, 0.05], physicsClientId=cid)
             small = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.01] * 3,
                                             physicsClientId=cid)
@@ -172,7 +190,7 @@ def test_a_mesh_collides_a_margin_outside_itself_and_depths_say_so(form):
                 pb.stepSimulation(physicsClientId=cid)
             rest[kind] = pb.getBasePositionAndOrientation(body, physicsClientId=cid)[0][2]
         assert abs(rest["primitive"] - 0.11) < 5e-5  # the primitive's margin is inside it
-        assert abs(rest[form] - rest["primitive"] - MESH_COLLISION_MARGIN) < 5e-5
+        assert abs(rest[form] - rest["primitive"] - 0.001) < 5e-5
     finally:
         pb.disconnect(cid)
 

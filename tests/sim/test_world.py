@@ -73,6 +73,31 @@ def test_depths_are_into_the_true_solid_not_pybullets_skin(kin, tmp_path, form):
         assert world.max_sensing_penetration < 0.1e-3  # into the true box: 0.06 mm measured
 
 
+def test_a_link_inside_an_object_without_a_contact_point_is_counted(kin):
+    """The depth is read from overlaps too, not only from the contact manifold.
+
+    A triangle shell once let the distal link 2.5 mm into a concave mesh with no contact
+    point, and a depth read from contact points alone stayed 0. Here the object's
+    contacts with the distal link are switched off and the object is moved onto it.
+    """
+    with World([_side_box(kin)]) as world:
+        body, cid = world.objects[0].body, world.client
+        distal = next(i for i, n in world.link_names.items() if n == FingerSpec.DISTAL)
+        pb.setCollisionFilterPair(world.robot, body, distal, -1, 0, physicsClientId=cid)
+        world.step()
+        assert world.max_sensing_penetration == 0.0
+        centre = kin.link_poses(Q0)[FingerSpec.DISTAL][:3, 3]
+        pos, quat = pb.getBasePositionAndOrientation(body, physicsClientId=cid)
+        # the box's -x face 2 mm past the link's centre plane, towards the joint's side
+        half_x = 0.5 * world.objects[0].shape.half_extents[0] * 2
+        pb.resetBasePositionAndOrientation(body, [centre[0] + half_x - 0.002, pos[1], pos[2]],
+                                           quat, physicsClientId=cid)
+        world.step()
+        assert not [p for p in pb.getContactPoints(bodyA=world.robot, bodyB=body,
+                                                   physicsClientId=cid) if p[3] == distal]
+        assert world.max_sensing_penetration > 0.005  # the link is 7.5 mm wide each way
+
+
 def test_pressing_into_a_box_deflects_past_the_threshold_and_the_box_stays(kin):
     with World([_side_box(kin)]) as world:
         pose0 = world.object_poses()[0]
