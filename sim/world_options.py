@@ -57,7 +57,8 @@ class WorldOptions:
         sub_steps: pybullet sub-steps per time step (``numSubSteps``; 0: none). A
             link swinging or sliding onto an edge sank up to 0.9 mm into it in one
             step with none, up to 0.21 mm with 4 on primitives and convex meshes (0.48
-            mm on concave triangle meshes; 0.015 mm there with 8, at 1.6x the cost).
+            mm on concave triangle meshes, as they collided then; 0.015 mm there with 8, at
+            1.6x the cost).
             A count that changes from step to step changes the arm's tracking (its
             motors act every sub-step) and shakes the finger: it stays fixed.
         contact_stiffness: contact stiffness [N/m] of the finger links, the objects

@@ -50,7 +50,7 @@ class PlannedOptions(ScriptedOptions):
     60 s and 0.465 in 300 s (where the prior, ``refine``, is laid out again denser once
     its sites are used up), 0 rigid collisions; in 300 s one of the 15 maps was unsound
     (``gen:extrusion:0``: the simulated finger slipped into the concave triangle mesh
-    unsensed, see the issue notes).
+    unsensed; concave meshes now collide as solid pieces, and that map is sound).
 
     With strokes (``stroke``), a probe that touched is followed by its lanes, the
     probe shifted ``lane_spacing`` [m] across the stroke to either side

@@ -44,9 +44,12 @@ def test_registered() -> None:
 #: poke's sets, which keep the voxels beside the finger that no motion swept, stay open.
 #: The sphere and the L-block localized no set while the rule asked for 2 voxels in all
 #: (a tilted pad's sheet is thicker than that); they localize 1 and 2 sets now.
-#: ``planned`` strokes, and does localize on all five.
+#: ``planned`` strokes, and does localize on all five. The L-block localized 2 sets, 5.0
+#: mm off, while concave meshes collided as Bullet's triangle mesh, 1 mm proud of the
+#: solid; as solid pieces 0.1 mm out (the skin) its 13 sets stay open.
 _NO_LOCALIZED = {
     "u_channel": "10 contacts, every set open (9 before the thickness rule)",
+    "l_block": "13 contacts, every set open (2 localized, 5.0 mm off, as a triangle mesh)",
 }
 
 
@@ -76,7 +79,8 @@ def test_safe_sound_and_localizes(name: str) -> None:
 #: voxels and the margin, the sphere and the L-block localize sets again, 5.6 and
 #: 5.0 mm off; the U-channel localizes none.
 _ERROR_GAP = {"sphere": "5.6 mm (1 set; 19.4 mm before the thickness rule)",
-              "l_block": "5.0 mm (2 sets; 24.0 mm before)",
+              "l_block": "no Contact voxel (5.0 mm, 2 sets, as a triangle mesh; 24.0 mm "
+                         "before the thickness rule)",
               "u_channel": "no Contact voxel (15.0 mm before)"}
 
 
