@@ -345,6 +345,8 @@ def _segment_distance(p1: NDArray, q1: NDArray, p2: NDArray, q2: NDArray) -> NDA
                                                 np.clip((b - c) / np.where(a > eps, a, 1.0), 0, 1),
                                                 0), s))
         t = np.clip(t, 0.0, 1.0)
+        # the second a point: the first's point nearest it (denom is 0, so s was not)
+        s = np.where((e <= eps) & (a > eps), np.clip(-c / np.where(a > eps, a, 1.0), 0, 1), s)
     c1 = p1 + d1 * s[..., None]
     c2 = p2 + d2 * t[..., None]
     return np.linalg.norm(c1 - c2, axis=-1)

@@ -89,3 +89,20 @@ def test_self_collision_is_conservative_against_fcl(planner):
 def test_ready_pose_is_self_collision_free(planner):
     g = planner.geometry
     assert g.self_collision_gap(g.joint_frames(READY_Q))[0] > 0.0
+
+
+def test_segment_distance_with_a_point_is_the_distance_to_the_segment():
+    """A ball (a capsule of zero length) against a capsule, either way round.
+
+    The numpy twin once measured from the segment's first end: not conservative.
+    """
+    from planners.geometry import _segment_distance
+
+    a, b = np.array([0.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0])
+    rng = np.random.default_rng(3)
+    for p in rng.uniform(-1.0, 2.0, (50, 3)):
+        along = np.clip(p[0], 0.0, 1.0)
+        want = np.linalg.norm(p - np.array([along, 0.0, 0.0]))
+        assert _segment_distance(a, b, p, p) == pytest.approx(want, abs=1e-12)
+        assert _segment_distance(p, p, a, b) == pytest.approx(want, abs=1e-12)
+    assert _segment_distance(a, a, b, b) == pytest.approx(1.0)
