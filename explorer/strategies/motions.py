@@ -97,30 +97,6 @@ class Clearance:
             return True
         return q is not None and self.empty is not None and self.empty.distal_ok(q)
 
-    def finger_clear(self, q: NDArray[np.float64], tip_height: float) -> bool:
-        """Whether the whole finger at ``q`` (7,) is where a fast motion may take it.
-
-        The rigid bodies where they may be, the distal link clear (:meth:`distal_clear`,
-        2 mm) and ``tip_height`` [m] above the table.
-        """
-        T = distal_pose(self.kin, q)
-        return (self.rigid_ok(q) and self.distal_clear(T, 0.002, q)
-                and self.distal_above_table(T, tip_height))
-
-    def free_lead(self, kin: FingerArmKinematics, waypoints: NDArray[np.float64],
-                  margin: float = 0.002) -> int:
-        """How many of ``waypoints`` (n, 7), from the first, keep the distal link clear.
-
-        Clear as :meth:`distal_clear` says: outside the target grown by ``margin`` [m],
-        or in Empty voxels. No contact can happen there.
-        """
-        n = 0
-        for q in waypoints:
-            if not self.distal_clear(distal_pose(kin, q), margin, q):
-                break
-            n += 1
-        return n
-
     def distal_above_table(self, T: NDArray[np.float64], height: float) -> bool:
         """Whether every corner of the distal link at ``T`` is ``height`` [m] above the table."""
         return bool(self.distal_corners(T)[:, 2].min() >= self.table_z + height)

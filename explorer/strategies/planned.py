@@ -53,7 +53,7 @@ from explorer.runtime.strategy import Strategy, StrategyContext, Tick
 from explorer.strategies.lanes import Lanes
 from explorer.strategies.layouts import face_sites, probe_variants, refined_layout, start_probes
 from explorer.strategies.planned_options import DEFAULT_COST, PlannedOptions
-from explorer.strategies.sites import UNPLANNED, Z_AXIS, Segment, Site, Variant
+from explorer.strategies.sites import Z_AXIS, Segment, Site, Variant
 from explorer.sweeping.contact_sets import SetStatus
 from explorer.sweeping.sweeper import Sweeper
 from planners.costs import parse_cost
@@ -92,7 +92,6 @@ class PlannedStrategy(Strategy[PlannedOptions]):
         o = self.options
         self._ctx = ctx
         self.probes = start_probes(ctx, obs, o)
-        self.probes.unplanned_transfers = True  # OMPL may find the way
         self._lo, self._hi = self.probes.lo, self.probes.hi
         self._sites_list = face_sites(self._lo, self._hi, o)
         if self._planner is None or self._planner.kinematics is not ctx.kinematics:
@@ -104,9 +103,6 @@ class PlannedStrategy(Strategy[PlannedOptions]):
         self._sweeper: Sweeper | None = None
         self._view: SweeperMapView | None = None
         self._prior = [i for i in range(len(self._sites_list))]
-        # prior sites that could not be planned: (site index, paths run then); failures
-        self._deferred: list[tuple[int, int]] = []
-        self._failures: dict[int, int] = {}
         self._refined = 0  # denser layouts added to the prior (``refine``)
         self._followups: list[Site] = []
         self._lanes = Lanes(self._lo, self._hi, o.lane_spacing, o.follow_inset)
@@ -121,7 +117,7 @@ class PlannedStrategy(Strategy[PlannedOptions]):
         self.planning_times = []
         self.stats = {"decisions": 0, "paths": 0, "ompl_paths": 0, "ompl_failed": 0,
                       "followups": 0, "prior": 0, "variants": 0, "lanes": 0, "no_candidate": 0,
-                      "bounding": 0, "deferred": 0, "retried": 0, "unplanned": 0}  # fmt: skip
+                      "bounding": 0}  # fmt: skip
 
     # ------------------------------------------------------------------ the loop
     def next_command(self, tick: Tick, sweeper: Sweeper) -> JointPath | JointSetpoint | None:  # noqa: D102
@@ -189,7 +185,6 @@ class PlannedStrategy(Strategy[PlannedOptions]):
         t0 = time.perf_counter()
         self.stats["decisions"] += 1
         self._close_stuck_sets()
-        self._retry_deferred()
         pool: list[tuple[str, Site, Variant, int | None]] = []
         touched = self.probes.approach_contacts > self._contacts_seen
         if touched and self._last is not None and self.options.stroke > 0:
@@ -217,29 +212,16 @@ class PlannedStrategy(Strategy[PlannedOptions]):
                     else self.probes.plan_probe(site, var, q_start))
             if plan is None:
                 self._drop(kind, site, var, idx)
-                if kind == "prior" and idx is not None:
-                    self._defer(idx)
                 continue
             solved.append((kind, site, var, idx, plan, self.probes.probe_frame))
-        scores = [self._score(context, c[4]) for c in solved]
-        chosen = None
-        for k in np.argsort(scores, kind="stable"):  # the cheapest whose transfer is planned
-            kind, site, var, idx, plan, frame = solved[k]
-            plan = self._ompl_transfer(context, plan)
-            if plan[0].kind != UNPLANNED:
-                chosen = (kind, site, var, idx, plan, frame)
-                break
-            self.stats["unplanned"] += 1  # no Cartesian transfer, and OMPL found none
-            self._drop(kind, site, var, idx)
-            if kind == "prior" and idx is not None:
-                self._defer(idx)
-        if chosen is None:
+        if not solved:
             self.stats["no_candidate"] += 1
             self.planning_times.append(time.perf_counter() - t0)
-            if not self._retry_deferred(now=True) and not self._refine():
+            if not self._refine():
                 self._idle = self.options.idle_ticks
             return None
-        kind, site, var, idx, plan, frame = chosen
+        scores = [self._score(context, c[4]) for c in solved]
+        kind, site, var, idx, plan, frame = solved[int(np.argmin(scores))]
         # the chosen probe's frame and site (solving others overwrote them)
         self.probes.probe_frame, self.probes.probe_site = frame, site
         lane_side = self._lanes.take(site) if kind == "lane" else None
@@ -252,38 +234,10 @@ class PlannedStrategy(Strategy[PlannedOptions]):
                                    else [(site, v) for v in variants[1:]])
         self._contacts_seen = self.probes.approach_contacts
         self.stats[kind + ("s" if kind != "prior" else "")] += 1
+        plan = self._ompl_transfer(context, plan)
         self.stats["paths"] += 1
         self.planning_times.append(time.perf_counter() - t0)
         return plan
-
-    def _defer(self, idx: int) -> None:
-        """Keep a prior site that cannot be planned now, to try again later.
-
-        What stops it is mostly the rigid links, which may enter the target volume only
-        in Empty voxels: the probes that run meanwhile empty more of it.
-        """
-        self._failures[idx] = failures = self._failures.get(idx, 0) + 1
-        self._deferred = [d for d in self._deferred if d[0] != idx]
-        if failures <= self.options.retries:
-            self._deferred.append((idx, self.stats["paths"]))
-            self.stats["deferred"] += 1
-
-    def _retry_deferred(self, now: bool = False) -> bool:
-        """Put the deferred sites ``retry_after`` probes old back into the prior.
-
-        With ``now``, every one that failed before the last probe ran. Returns whether
-        any was put back.
-        """
-        paths, back = self.stats["paths"], []
-        for d in self._deferred:
-            if paths - d[1] >= self.options.retry_after or (now and paths > d[1]):
-                back.append(d)
-        if not back:
-            return False
-        self._deferred = [d for d in self._deferred if d not in back]
-        self._prior += [i for i, _ in back if i not in self._prior]
-        self.stats["retried"] += len(back)
-        return True
 
     def _refine(self) -> bool:
         """Add the next denser layout's new sites to the prior; False when none is left."""
@@ -388,9 +342,7 @@ class PlannedStrategy(Strategy[PlannedOptions]):
         planner = self._planner
         if context is None or planner is None or len(plan) < 2:
             return plan
-        first = next((i for i, seg in enumerate(plan) if seg.guarded), len(plan) - 1)
-        approach = plan[first:]  # the approach, kept whole (in one or two segments)
-        q_goal = approach[0].waypoints[0]
+        q_goal = plan[-1].waypoints[0]
         try:
             result = planner.plan(
                 context.snapshot, self.probes.q_ref, q_goal[None, :], self.cost,
@@ -404,7 +356,7 @@ class PlannedStrategy(Strategy[PlannedOptions]):
             self.stats["ompl_failed"] += 1
             return plan
         self.stats["ompl_paths"] += 1
-        return [Segment(result.path[1:], self.probes.v_fast, False, "ompl"), *approach]
+        return [Segment(result.path[1:], self.probes.v_fast, False, "ompl"), plan[-1]]
 
     def _path_clear(self, path: NDArray[np.float64]) -> bool:
         """Every joint-space piece of ``path`` passes the transfer clearance checks.

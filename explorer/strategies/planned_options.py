@@ -42,11 +42,6 @@ class PlannedOptions(ScriptedOptions):
             denser (:func:`~explorer.strategies.layouts.refined_layout`), up to this
             many times; a new site within ``lane_spacing / 2`` of an earlier one is
             left out.
-        retry_after: a prior site whose probe cannot be planned (mostly: the rigid
-            links would leave the target volume's Empty voxels) is tried again once
-            this many probes have run since (or at once, when no candidate is left and
-            a probe has run since), up to ``retries`` times; then it is dropped.
-        retries: see ``retry_after``.
 
     ``planned`` strokes by default: ``stroke`` 0.12 m, ``blend`` and ``stroke_follow``
     100 rad/m (:class:`~explorer.strategies.probe_options.ProbeOptions`; ``stroke=0``
@@ -69,7 +64,6 @@ class PlannedOptions(ScriptedOptions):
     # planned strokes by default (the executor's options, ProbeOptions, default to pokes)
     stroke: float = 0.12
     blend: bool = True
-    fast_free: bool = True
     stroke_follow: float = 100.0
     plan_time: float = 3.0
     plan_checks: int = 15
@@ -84,14 +78,11 @@ class PlannedOptions(ScriptedOptions):
     cost_resolution: float = 0.05
     transfer_check_step: float = 0.001
     refine: int = 3
-    retry_after: int = 8
-    retries: int = 2
 
     def validate(self) -> None:  # noqa: D102
         super().validate()
         self.require_positive("plan_time", "plan_checks", "candidates", "screen", "forbidden",
                               "follow_step", "follow_limit", "max_attempts", "cost_resolution",
                               "transfer_check_step")
-        self.require_at_least(0.0, "follow_inset", "idle_ticks", "refine", "retry_after",
-                              "retries")
+        self.require_at_least(0.0, "follow_inset", "idle_ticks", "refine")
         PlannerOptions(planner=self.planner, time_budget=self.plan_time)  # a bad name fails here

@@ -78,10 +78,6 @@ class ProbeOptions(Options):
         blend: run each motion (but an OMPL path, whose corners are sharp) with one
             speed profile over its waypoints instead of stopping at each
             (``JointPath.blend``): the same path, in a third to half the time.
-        fast_free: run an approach at transfer speed while the distal link is still
-            outside the target volume (grown 2 mm) or in Empty voxels (with the map's
-            clearance): no contact can happen there, so only the rest is slow. Both
-            parts are guarded.
     """
 
     tilt: float = 0.5
@@ -114,7 +110,6 @@ class ProbeOptions(Options):
     stroke_lost: float = 0.15
     stroke_lift: float = 0.004
     blend: bool = False
-    fast_free: bool = False
     raster: int = 0
     lane_spacing: float = 0.018
 

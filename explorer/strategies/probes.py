@@ -41,7 +41,6 @@ from explorer.strategies.motions import (
 )
 from explorer.strategies.probe_options import ProbeOptions
 from explorer.strategies.sites import (
-    UNPLANNED,
     Z_AXIS,
     Segment,
     Site,
@@ -49,7 +48,6 @@ from explorer.strategies.sites import (
     finger_rotation,
     roll_axis,
     shifted,
-    split_approach,
 )
 from explorer.strategies.stroking import stroke_phase, stroke_tick
 from explorer.sweeping.sweeper import Sweeper
@@ -63,6 +61,7 @@ WAIT_TICKS = 240
 
 #: Plans the next probe (its segments), or None when there is none now.
 NextProbe = Callable[[], list[Segment] | None]
+
 
 #: How far [rad] past a joint limit a waypoint may lie and be moved onto it: the arm's
 #: readings, where a motion starts, are the true angle plus noise (the ``paper`` preset
@@ -104,8 +103,6 @@ class ProbeExecutor:
         self.approach_contacts = 0
         self.probe_frame: tuple[NDArray, NDArray, NDArray] | None = None
         self.probe_site: Site | None = None
-        #: with no Cartesian transfer, give a probe an UNPLANNED one (for its caller to plan)
-        self.unplanned_transfers = False
 
     # ------------------------------------------------------------------ set-up
     def reset(self, ctx: StrategyContext, obs: Observation, lo: NDArray[np.float64],
@@ -217,15 +214,12 @@ class ProbeExecutor:
         if n_ok < 3:
             return None
         if (transfer := self._plan_transfer(distal_pose(kin, self.q_ref), T0, approach[0])) is None:
-            if not self.unplanned_transfers:
-                return None
-            transfer = [Segment(approach[0][None, :], self.v_fast, False, UNPLANNED)]
+            return None
         self.probe_frame = (T0, site.d, roll_axis(T0, site))
         self.probe_site = site
         self._complied = 0
         kind = "approach" if site.end is None else "clear"
-        n = self.clear.free_lead(kin, approach) if o.fast_free and kind == "approach" else 0
-        return [*transfer, *split_approach(approach, n, self.v_fast, self.v_slow, kind)]
+        return [*transfer, Segment(approach, self.v_slow, True, kind)]
 
     def _plan_transfer(self, Tc: NDArray, Ts: NDArray, q_goal: NDArray) -> list[Segment] | None:
         kin = self.ctx.kinematics
@@ -261,7 +255,13 @@ class ProbeExecutor:
 
     def transfer_ok(self, w: NDArray) -> bool:
         """Whether every configuration of ``w`` (n, 7) keeps the whole finger off the box."""
-        return all(self.clear.finger_clear(q, self.options.tip_height) for q in w)
+        kin = self.ctx.kinematics
+        for q in w:
+            T = distal_pose(kin, q)
+            if not (self.clear.rigid_ok(q) and self.clear.distal_clear(T, 0.002, q)
+                    and self.clear.distal_above_table(T, self.options.tip_height)):
+                return False
+        return True
 
     # ------------------------------------------------------------------ the loop
     def _on_contact(self, seg: Segment, q: NDArray, obs: Observation) -> JointPath:

@@ -14,10 +14,6 @@ from numpy.typing import NDArray
 Z_AXIS = np.array([0.0, 0.0, 1.0])
 
 
-#: :attr:`Segment.kind` of a transfer the executor found no way for, left to a planner.
-UNPLANNED = "unplanned"
-
-
 @dataclass(frozen=True)
 class Site:
     """A point ``p`` [m] on the target volume (or a surface met) and the approach direction ``d``.
@@ -54,7 +50,7 @@ class Segment:
 
     ``kind`` is ``"approach"``, ``"clear"`` (a clearing line), ``"sweep"``, ``"ompl"`` (a
     planned transfer), a stroke's ``"settle"``, ``"lift"``, ``"return"``, ``"retrace"``,
-    :data:`UNPLANNED` (a transfer still to be planned, never run), or ``""``.
+    or ``""``.
     """
 
     waypoints: NDArray[np.float64]
@@ -93,16 +89,3 @@ def shifted(T: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float6
     out = T.copy()
     out[:3, 3] += v
     return out
-
-
-def split_approach(approach: NDArray[np.float64], n_free: int, v_fast: float, v_slow: float,
-                   kind: str) -> list[Segment]:
-    """A guarded approach, its first ``n_free`` waypoints (nothing to touch there) fast.
-
-    Both parts are guarded; with fewer than 2 free waypoints, or all of them free, it is
-    one slow segment.
-    """
-    if 2 <= n_free < len(approach):
-        return [Segment(approach[:n_free], v_fast, True, kind),
-                Segment(approach[n_free - 1:], v_slow, True, kind)]
-    return [Segment(approach, v_slow, True, kind)]

@@ -105,55 +105,6 @@ def test_a_prior_run_out_is_laid_out_again_denser_without_repeating_a_site() -> 
     assert gaps.min() >= 0.5 * o.lane_spacing  # no new site on top of an earlier one
 
 
-def test_a_prior_site_that_cannot_be_planned_is_tried_again_later_then_dropped() -> None:
-    s = _ready_strategy()
-    o = s.options
-    s._prior = [0, 1]
-    s._drop("prior", s._sites_list[0], Variant(0.0, 0.0), 0)
-    s._defer(0)
-    assert s._prior == [1] and s.stats["deferred"] == 1
-    assert not s._retry_deferred()  # no probe has run since
-    assert not s._retry_deferred(now=True)
-    s.stats["paths"] += 1
-    assert not s._retry_deferred()  # one probe is not retry_after
-    assert s._retry_deferred(now=True) and s._prior == [1, 0]  # nothing else left: at once
-    for tries in range(2, o.retries + 2):
-        s._prior.remove(0)
-        s._defer(0)
-        s.stats["paths"] += o.retry_after
-        put_back = s._retry_deferred()
-        assert put_back == (tries <= o.retries)  # then it is dropped
-        if put_back:
-            assert s._prior[-1] == 0
-    assert 0 not in s._prior and not s._deferred and s.stats["retried"] == o.retries
-
-
-def test_a_probe_whose_transfer_no_one_can_plan_is_passed_over() -> None:
-    """A probe whose transfer neither the executor nor OMPL can plan is passed over.
-
-    The next cheapest probe runs, and the site is deferred.
-    """
-    from explorer.strategies.sites import UNPLANNED, Segment
-
-    s = _ready_strategy()
-    assert s.probes.unplanned_transfers
-    q = s.probes.q_ref
-    approach = Segment(np.vstack([q, q]), s.probes.v_slow, True, "approach")
-    first, second = s._sites_list[0], s._sites_list[1]
-    s._prior = [0, 1]
-
-    def plan_probe(site, var, q_start=None):
-        kind = UNPLANNED if site is first else "ompl"
-        return [Segment(q[None, :], s.probes.v_fast, False, kind), approach]
-
-    s.probes.plan_probe = plan_probe  # type: ignore[method-assign]
-    s._ompl_transfer = lambda context, plan: plan  # type: ignore[method-assign]
-    plan = s._next_probe()
-    assert plan is not None and plan[0].kind == "ompl" and s._last[0] is second
-    assert s.stats["unplanned"] == 1 and [i for i, _ in s._deferred] == [0]
-    assert s._prior == []
-
-
 def test_the_cost_plug_in_ranks_the_probes() -> None:
     """Scores are the cost integrated along each probe's motion: a forbidding cost flips them."""
     from explorer.map.voxel_map import VoxelMap
