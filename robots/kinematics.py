@@ -209,21 +209,11 @@ class FingerArmKinematics:
 
         The arm is approximated by the spheres and cylinders of
         example-robot-data's ``panda_collision.urdf`` (conservative: they contain
-        the arm's meshes), but for the links of
-        :data:`~robots.arm_geometry.MESH_COVERED_LINKS`, covered by balls around their
-        collision meshes' hulls (``panda_link7``'s capsule reaches 43 mm past the
-        flange, along the finger; the balls, 12 mm); the proximal link is its
-        :class:`FingerSpec` shape.
+        the arm's meshes); the proximal link is its :class:`FingerSpec` shape.
         """
-        from robots.arm_geometry import (
-            MESH_COVERED_LINKS,
-            mesh_cover_bodies,
-            panda_collision_bodies,
-        )
+        from robots.arm_geometry import panda_collision_bodies
 
-        arm = [b for b in panda_collision_bodies() if b[0] not in MESH_COVERED_LINKS]
-        arm += [b for link in MESH_COVERED_LINKS for b in mesh_cover_bodies(link)]
-        bodies = [RigidBody(link, shape, pose) for link, shape, pose in arm]
+        bodies = [RigidBody(link, shape, pose) for link, shape, pose in panda_collision_bodies()]
         bodies.append(RigidBody(self.spec.PROXIMAL, self.spec.proximal, self.spec.proximal_pose))
         return bodies
 

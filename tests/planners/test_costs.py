@@ -151,16 +151,15 @@ _RECORDED_TARGETS = [(0.5, 0.036, 0.075), (0.536, 0.0, 0.07), (0.55, 0.0, 0.06),
 #: itself moved (IK or the default finger), not the costs.
 #: Recorded on the costs before they were refactored; ``clearance`` (and the sum holding it)
 #: recorded again when the cylinders' sphere covers were tightened (spacing R/4, 853f196),
-#: which moves every rigid sphere's clearance by design; again when ``panda_link7`` came to
-#: be covered by balls around its collision mesh instead of its 70 mm capsule (the same).
+#: which moves every rigid sphere's clearance by design.
 _RECORDED_SHA256 = {
     "q": "a1c012429853ebd95e3443be4488bd6691377382922f26b14e75a0a4f9cd5a6b",
     "path_length": "8e50a375541f1046f8939daa8d1574a488708d072829f1a0c31054a3fbc222de",
     "narrowing": "0ef740a7537c638afbcf28f0a873d62d7b3c57c4f5b930b43d4a38e273e2dc87",
     "frontier": "65e1815c24b5c99ca2ac26444d78f1370a38762612c168282f1afa92f405157b",
-    "clearance": "f9f03c1e999009b413078f2d822df9744d9eb49c4d0b7581dfc9a1d3e7e930e1",
+    "clearance": "d9286577900723680d606d783b8804e00ec17ebccfe52257b53fa715bd79178e",
     "narrowing=5,frontier=1,clearance=2,path_length=1":
-        "d16993e8b90b4da9df8c0264cf30325e8cf9fb1e6a38070572bb7397a3da4585",
+        "6637e278a467a7aaf73e222cbae2c44077c066dfbc3a3298d99f08fe291eedb2",
 }
 
 

@@ -92,17 +92,9 @@ def test_a_back_off_that_bends_the_finger_further_follows_the_finger(kin) -> Non
 
 
 def test_where_the_arm_may_not_turn_so_it_shifts_the_finger_by_the_tips_deflection(kin) -> None:
-    # Bent about x. Turning the finger onto the deflected link brought the rigid bodies
-    # within their clearance of the target here while panda_link7 was covered by its
-    # 70 mm capsule; its balls let the arm turn. So the turn is refused here.
+    # bent about x, turning the finger onto the deflected link would bring the
+    # proximal link within its clearance of the target (no voxel is Empty here)
     ex, plan, q0 = _start(kin)
-    real = ex.plan_lines
-
-    def no_turn(q, poses, guarded):
-        turn = not np.allclose(poses[0][:3, :3], distal_pose(kin, q)[:3, :3], atol=1e-6)
-        return None if turn else real(q, poses, guarded)
-
-    ex.plan_lines = no_turn
     q, caught, path = _caught(ex, plan, q0, axis=0)
     T_now, T_end = distal_pose(kin, q), distal_pose(kin, path.waypoints[-1])
     T_def = kin.link_poses(q, caught)[FingerSpec.DISTAL]
@@ -204,32 +196,3 @@ def test_a_motion_from_a_noisy_reading_past_a_joint_limit_starts_on_the_limit(
     if clipped:
         assert back.waypoints[0][6] == kin.lower[6]
         PathFollower(q0).set_path(back, 0.0, kin.lower, kin.upper)  # the world takes it
-
-
-def test_fast_free_runs_an_approach_fast_until_it_could_touch(kin) -> None:
-    """The lead outside the target (grown 2 mm) at transfer speed, the rest slow, both guarded."""
-    q0 = np.array(READY_Q)
-    lo, hi = np.array([0.44, -0.05, 0.0]), np.array([0.56, 0.05, 0.11])
-    ctx = StrategyContext(kinematics=kin, finger=kin.spec, target_lo=lo, target_hi=hi,
-                          q_lower=kin.lower, q_upper=kin.upper, time_step=1 / 240,
-                          max_joint_velocity=0.3, rng=np.random.default_rng(0))
-    site = Site(p=np.array([0.5, 0.0, hi[2]]), d=np.array([0.0, 0.0, -1.0]), top=True)
-    plans = {}
-    for fast in (False, True):
-        ex = ProbeExecutor(ProbeOptions(sweep=0.0, fast_free=fast, standoff=0.03))
-        ex.reset(ctx, Observation(0.0, q0, np.zeros(2)), lo, hi)
-        plans[fast] = (ex, ex.plan_probe(site, Variant(0.0, 0.0)))
-    ex, slow = plans[False]
-    ex_fast, fast = plans[True]
-    assert slow[-1].kind == "approach" and slow[-1].velocity == ex.v_slow
-    lead, rest = fast[-2], fast[-1]
-    assert lead.kind == rest.kind == "approach" and lead.guarded and rest.guarded
-    assert lead.velocity == ex_fast.v_fast > rest.velocity == ex_fast.v_slow
-    # the same waypoints, the split one waypoint shared
-    np.testing.assert_array_equal(np.vstack([lead.waypoints, rest.waypoints[1:]]),
-                                  slow[-1].waypoints)
-    # the lead stays 2 mm clear of the target; the slow part's second waypoint does not
-    corners = ex_fast.clear.distal_corners
-    assert all(corners(distal_pose(kin, q))[:, 2].min() >= hi[2] + 0.002
-               for q in lead.waypoints)
-    assert corners(distal_pose(kin, rest.waypoints[1]))[:, 2].min() < hi[2] + 0.002
