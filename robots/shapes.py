@@ -390,7 +390,17 @@ def _prism(polygon: NDArray, triangles: NDArray, height: float, name: str) -> Me
     h = _positive("height", height)
     tm = trimesh.creation.extrude_triangulation(polygon, triangles, h)
     tm.apply_translation([0.0, 0.0, -0.5 * h])
-    # one triangular prism per triangle of the section: convex, and together the solid
-    pieces = tuple(np.concatenate([np.column_stack([polygon[t], np.full(3, z)])
-                                   for z in (-0.5 * h, 0.5 * h)]) for t in triangles)
+    pieces = triangle_prisms(polygon, triangles, -0.5 * h, 0.5 * h)
     return Mesh(np.asarray(tm.vertices), np.asarray(tm.faces), source=name, pieces=pieces)
+
+
+def triangle_prisms(points: ArrayLike, triangles: ArrayLike, z0: float, z1: float
+                    ) -> tuple[NDArray[np.float64], ...]:
+    """Each triangle of a 2-D triangulation extruded from ``z0`` to ``z1`` [m].
+
+    The prisms are convex and together the extruded section: a prism mesh's
+    :attr:`Mesh.pieces`. Each is its 6 corners (6, 3).
+    """
+    p = np.asarray(points, dtype=np.float64)
+    return tuple(np.concatenate([np.column_stack([p[t], np.full(3, z)]) for z in (z0, z1)])
+                 for t in np.asarray(triangles))

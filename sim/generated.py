@@ -38,7 +38,7 @@ import trimesh
 from numpy.typing import NDArray
 
 from robots.poses import rotation_about
-from robots.shapes import Mesh
+from robots.shapes import Mesh, triangle_prisms
 
 #: The families :func:`generate` knows, in the order of the test set.
 FAMILIES = ("superquadric", "polyhedron", "extrusion", "union", "overhang")
@@ -267,9 +267,7 @@ def _extrusion(rng: np.random.Generator, seed: int) -> _Built:
 def _prisms(section: mf.CrossSection, height: float) -> list[NDArray[np.float64]]:
     """The triangles of ``section``, each extruded from z = 0 to ``height``: convex pieces."""
     polygons = [np.asarray(p, dtype=np.float64) for p in section.to_polygons()]
-    points = np.concatenate(polygons)
-    return [np.concatenate([np.column_stack([points[t], np.full(3, z)]) for z in (0.0, height)])
-            for t in np.asarray(mf.triangulate(polygons))]
+    return list(triangle_prisms(np.concatenate(polygons), mf.triangulate(polygons), 0.0, height))
 
 
 def _points(solid: mf.Manifold) -> NDArray[np.float64]:
