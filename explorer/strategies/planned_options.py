@@ -43,6 +43,16 @@ class PlannedOptions(ScriptedOptions):
             many times; a new site within ``lane_spacing / 2`` of an earlier one is
             left out.
 
+    ``planned``'s transfers run at ``max_velocity`` 1 rad/s per joint (the context's
+    default is 0.3; the Panda's limits are 2.175-2.61 rad/s) with ``max_acceleration``
+    4 rad/s^2 (the executor's default 2; the Panda's 7.5-20): transfers and OMPL paths
+    had taken 32 of 60 simulated seconds on the box, strokes 12. On 10 tuning shapes (the
+    five shipped, ``gen:FAMILY:0``), 120 s, seed 0, no noise, against 0.3 rad/s and
+    2 rad/s^2: ``coverage_5mm`` rose on every shape (median 0.225 to 0.300; the box 0.302
+    to 0.479, the sphere 0.225 to 0.421), contact error p95 median 3.2 to 2.4 mm, max
+    median 11.4 to 7.2 mm; 0 rigid collisions, 0 cube violations, penetration at most
+    0.14 mm in both (``notebooks/results/issue15/speed/``).
+
     ``planned`` strokes by default: ``stroke`` 0.12 m, ``blend`` and ``stroke_follow``
     100 rad/m (:class:`~explorer.strategies.probe_options.ProbeOptions`; ``stroke=0``
     gives the guarded pokes of ``scripted``). Measured on 15 tuning shapes (the five
@@ -65,6 +75,9 @@ class PlannedOptions(ScriptedOptions):
     stroke: float = 0.12
     blend: bool = True
     stroke_follow: float = 100.0
+    # transfers faster than the executor's defaults (measured: see the class doc)
+    max_velocity: float | None = 1.0
+    max_acceleration: float = 4.0
     plan_time: float = 3.0
     plan_checks: int = 15
     candidates: int = 6

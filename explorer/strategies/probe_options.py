@@ -6,6 +6,11 @@ from dataclasses import dataclass
 
 from explorer.runtime.options import Options
 
+#: The Panda's slowest joints' speed limit [rad/s] (joints 1-4; 2.61 for 5-7), as its URDF
+#: gives it (``tests/explorer/strategies/test_probes.py`` checks the kinematics agree): no
+#: motion of the executor is commanded faster.
+ARM_VELOCITY_LIMIT = 2.175
+
 
 @dataclass(frozen=True)
 class ProbeOptions(Options):
@@ -35,7 +40,8 @@ class ProbeOptions(Options):
             space, mostly: the arm stops at each waypoint).
         approach_velocity: joint speed limit [rad/s] of approaches (default:
             half the context's limit).
-        max_velocity: joint speed limit [rad/s] of transfers (default: the context's).
+        max_velocity: joint speed limit [rad/s] of transfers (default: the context's);
+            at most :data:`ARM_VELOCITY_LIMIT`, as ``approach_velocity``.
         max_acceleration: joint acceleration limit [rad/s^2] of every path.
         sweep: after a contact the deflected link is backed off ``backoff`` [m]
             along the approach and each face of it (with ``trailing``, the faces
@@ -126,3 +132,8 @@ class ProbeOptions(Options):
         self.require_positive("strain")
         self.require_positive("approach_step", "transfer_step", "clear_step", "max_acceleration")
         self.require_positive("approach_velocity", "max_velocity", optional=True)
+        for name in ("approach_velocity", "max_velocity"):
+            v = getattr(self, name)
+            if v is not None and v > ARM_VELOCITY_LIMIT:
+                raise self._fail(name, f"at most the arm's joint speed limit, "
+                                       f"{ARM_VELOCITY_LIMIT} rad/s")
