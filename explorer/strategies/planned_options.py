@@ -55,10 +55,12 @@ class PlannedOptions(ScriptedOptions):
 
     ``planned`` strokes by default: ``stroke`` 0.12 m, ``blend`` and ``stroke_follow``
     100 rad/m (:class:`~explorer.strategies.probe_options.ProbeOptions`; ``stroke=0``
-    gives the guarded pokes of ``scripted``). Measured on 15 tuning shapes (the five
-    shipped ones, ``gen:FAMILY:0-1``), seed 0, no noise: median ``coverage_5mm`` 0.106 in
-    60 s and 0.465 in 300 s (where the prior, ``refine``, is laid out again denser once
-    its sites are used up), 0 rigid collisions; in 300 s one of the 15 maps was unsound
+    gives the guarded pokes of ``scripted``). Measured with the transfers at 0.3 rad/s on
+    15 tuning shapes (the five shipped ones, ``gen:FAMILY:0-1``), seed 0, no noise: median
+    ``coverage_5mm`` 0.106 in 60 s and 0.465 in 300 s (where the prior, ``refine``, is laid
+    out again denser once its sites are used up), 0 rigid collisions; with the transfers at
+    1 rad/s the default box gives 0.287 in 60 s (0.183 before) and 0.651 in 300 s (0.617
+    before). In 300 s one of the 15 maps was unsound
     (``gen:extrusion:0``: the simulated finger slipped into the concave triangle mesh
     unsensed; concave meshes now collide as solid pieces, and that map is sound).
 
