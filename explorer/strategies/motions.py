@@ -22,7 +22,7 @@ from planners.clearance import BoxClearance, EmptyClearance
 from planners.geometry import ArmGeometry
 from planners.map_view import MapSnapshot
 from robots.finger import FingerSpec
-from robots.kinematics import FingerArmKinematics
+from robots.kinematics import FingerArmKinematics, IkOptions
 
 if TYPE_CHECKING:
     from explorer.strategies.probe_options import ProbeOptions
@@ -111,6 +111,10 @@ def interpolate(T0: NDArray[np.float64], T1: NDArray[np.float64], s: float) -> N
     return T
 
 
+#: IK along a line: from the waypoint before, no random restarts (see :func:`line_waypoints`).
+_LINE_IK = IkOptions(restarts=0)
+
+
 def line_waypoints(
     kin: FingerArmKinematics,
     T0: NDArray[np.float64],
@@ -123,7 +127,11 @@ def line_waypoints(
     """Arm waypoints (n, 7) [rad] along the straight line from ``T0`` to ``T1`` (distal link).
 
     Waypoints are at most ``step`` [m] and ``rot_step`` [rad] apart; each is
-    solved by IK seeded with the one before (the first with ``q_seed``).
+    solved by IK seeded with the one before (the first with ``q_seed``), without
+    random restarts: a restart's solution lies on another branch, further than
+    ``max_joint_step`` from the seed, and would be refused anyway (with them,
+    the restarts of the few waypoints that did not converge took 80 % of the
+    IK time of a default episode's probes).
     Returns None when a waypoint is unreachable or the arm would jump by more
     than ``max_joint_step`` [rad] in a joint between waypoints (a branch flip).
     """
@@ -133,7 +141,7 @@ def line_waypoints(
     out = np.empty((n + 1, 7))
     q = np.asarray(q_seed, dtype=np.float64)
     for i in range(n + 1):
-        ik = kin.ik(FingerSpec.DISTAL, interpolate(T0, T1, i / n), q)
+        ik = kin.ik(FingerSpec.DISTAL, interpolate(T0, T1, i / n), q, options=_LINE_IK)
         if not ik.success or float(np.max(np.abs(ik.q - q))) > (
             max_joint_step if i else 4.0 * max_joint_step
         ):
