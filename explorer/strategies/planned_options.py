@@ -43,15 +43,12 @@ class PlannedOptions(ScriptedOptions):
             many times; a new site within ``lane_spacing / 2`` of an earlier one is
             left out.
 
-    ``planned``'s transfers run at ``max_velocity`` 1 rad/s per joint (the context's
-    default is 0.3; the Panda's limits are 2.175-2.61 rad/s) with ``max_acceleration``
-    4 rad/s^2 (the executor's default 2; the Panda's 7.5-20): transfers and OMPL paths
-    had taken 32 of 60 simulated seconds on the box, strokes 12. On 10 tuning shapes (the
-    five shipped, ``gen:FAMILY:0``), 120 s, seed 0, no noise, against 0.3 rad/s and
-    2 rad/s^2: ``coverage_5mm`` rose on every shape (median 0.225 to 0.300; the box 0.302
-    to 0.479, the sphere 0.225 to 0.421), contact error p95 median 3.2 to 2.4 mm, max
-    median 11.4 to 7.2 mm; 0 rigid collisions, 0 cube violations, penetration at most
-    0.14 mm in both (``notebooks/results/issue15/speed/``).
+    Transfers at ``max_velocity`` 1 rad/s and ``max_acceleration`` 4 rad/s^2 (the
+    context's 0.3 and the executor's 2 are the defaults; the Panda allows 2.175-2.61 rad/s
+    and 7.5-20 rad/s^2) raised ``coverage_5mm`` on each of 16 shapes measured (10 tuning,
+    6 test; ``notebooks/results/issue15/speed/``). They are not the default yet: the
+    decisions then come more often per simulated second, each costs about 2.6 s of IK, and
+    the test suite went over its 15 minutes.
 
     ``planned`` strokes by default: ``stroke`` 0.12 m, ``blend`` and ``stroke_follow``
     100 rad/m (:class:`~explorer.strategies.probe_options.ProbeOptions`; ``stroke=0``
@@ -59,8 +56,9 @@ class PlannedOptions(ScriptedOptions):
     15 tuning shapes (the five shipped ones, ``gen:FAMILY:0-1``), seed 0, no noise: median
     ``coverage_5mm`` 0.106 in 60 s and 0.465 in 300 s (where the prior, ``refine``, is laid
     out again denser once its sites are used up), 0 rigid collisions; with the transfers at
-    1 rad/s the default box gives 0.287 in 60 s (0.183 before) and 0.651 in 300 s (0.617
-    before). In 300 s one of the 15 maps was unsound
+    1 rad/s (``--option max_velocity=1.0 --option max_acceleration=4.0``) the default box
+    gives 0.287 in 60 s (0.183) and 0.651 in 300 s (0.617). In 300 s one of the 15 maps was
+    unsound
     (``gen:extrusion:0``: the simulated finger slipped into the concave triangle mesh
     unsensed; concave meshes now collide as solid pieces, and that map is sound).
 
@@ -77,9 +75,6 @@ class PlannedOptions(ScriptedOptions):
     stroke: float = 0.12
     blend: bool = True
     stroke_follow: float = 100.0
-    # transfers faster than the executor's defaults (measured: see the class doc)
-    max_velocity: float | None = 1.0
-    max_acceleration: float = 4.0
     plan_time: float = 3.0
     plan_checks: int = 15
     candidates: int = 6

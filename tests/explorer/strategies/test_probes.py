@@ -199,12 +199,10 @@ def test_a_motion_from_a_noisy_reading_past_a_joint_limit_starts_on_the_limit(
 
 
 def test_no_motion_is_commanded_faster_than_the_arm_may_turn(kin) -> None:
-    from explorer.strategies.planned_options import PlannedOptions
     from explorer.strategies.probe_options import ARM_VELOCITY_LIMIT
 
     # the constant is the URDF's slowest joint limit, as the kinematics read it
     assert ARM_VELOCITY_LIMIT == pytest.approx(float(np.min(kin.model.velocityLimit[:7])))
-    assert PlannedOptions().max_velocity <= ARM_VELOCITY_LIMIT
     for name in ("max_velocity", "approach_velocity"):
         ProbeOptions(**{name: ARM_VELOCITY_LIMIT})  # at the limit: accepted
         with pytest.raises(ValueError, match=f"{name} must be at most the arm's joint speed"):
