@@ -372,12 +372,15 @@ class PlannedStrategy(Strategy[PlannedOptions]):
         """Options, the cost as parsed, ``stats`` (how the decisions went) and ``complies``.
 
         ``complies``: how often the finger caught on the object during a back-off
-        and the arm followed it (``ProbeOptions.strain``); ``stalls``, how often a
+        and the arm followed it (``ProbeOptions.strain``); ``releases``, how often it
+        caught once more than ``comply_limit`` allows, and the probe ended there with the
+        joint unloaded instead of dragging it on; ``stalls``, how often a
         guarded move stopped on the arm's tracking error (``EpisodeConfig.stall_lag``).
         """
         d = {**super().describe(), "cost": self.cost.describe(), "stats": dict(self.stats)}
         if hasattr(self, "probes"):
-            d.update(complies=self.probes.complies, stalls=self.probes.stalls,
+            d.update(complies=self.probes.complies, releases=self.probes.releases,
+                     stalls=self.probes.stalls,
                      time_by_motion={k: round(v, 3) for k, v in
                                      sorted(self.probes.time_by_kind.items())})
             if self.probes.stroking is not None:

@@ -123,7 +123,7 @@ class ProbeExecutor:
         self._current: Segment | None = None
         self._defl_now = self._defl0 = self._defl_min = 0.0
         self._complied = 0  # times the running probe followed the finger
-        self.complies = self.stalls = 0
+        self.complies = self.stalls = self.releases = 0
         self._emptied = 1  # voxels emptied since the map was last read
         self.touched = False
         self.approach_contacts = 0
@@ -351,11 +351,7 @@ class ProbeExecutor:
         """
         if self._complied >= self.options.comply_limit or self.probe_frame is None:
             return None
-        kin = self.ctx.kinematics
-        T_def = kin.link_poses(q, obs.finger_angles)[FingerSpec.DISTAL]
-        T_now = distal_pose(kin, q)
-        T_shift = shifted(T_now, (T_def @ self._tip - T_now @ self._tip)[:3])
-        for T in (T_def, T_shift):
+        for T in self._unloaded_poses(q, obs):
             plan = self.plan_lines(q, [T, self.probe_frame[0]], [False, False])
             if plan is not None:
                 self._complied += 1
@@ -364,6 +360,38 @@ class ProbeExecutor:
                 self._plan = plan[1:]
                 return self.send(plan[0])
         return None
+
+    def _unloaded_poses(self, q: NDArray, obs: Observation) -> tuple[NDArray, NDArray]:
+        """Distal poses that unload a caught finger.
+
+        Onto the deflected link, or (where the wrist cannot turn so) shifted by
+        the tip's deflection.
+        """
+        kin = self.ctx.kinematics
+        T_def = kin.link_poses(q, obs.finger_angles)[FingerSpec.DISTAL]
+        T_now = distal_pose(kin, q)
+        return T_def, shifted(T_now, (T_def @ self._tip - T_now @ self._tip)[:3])
+
+    def _release(self, q: NDArray, obs: Observation) -> JointPath:
+        """End a probe whose caught finger may not be followed again, instead of dragging it.
+
+        Once ``comply_limit`` follows are used up (or none plans), a motion that
+        goes on pressing the caught finger bends its joint onto the stop (measured:
+        a retreat dragged it from 6 to 29 degrees in 2 s, a rigid collision). The
+        arm unloads the joint where the link is, as a comply move does, and the
+        probe ends there (its way back is dropped; the next probe starts from
+        there); where no such move plans, the arm stops where it is.
+        """
+        self.releases += 1
+        seg = Segment(q[None, :], self.v_slow, False)
+        for T in self._unloaded_poses(q, obs):
+            plan = self.plan_lines(q, [T], [False])
+            if plan is not None:
+                seg = plan[0]
+                break
+        seg.kind = "release"
+        self._plan = []
+        return self.send(seg)
 
     def send(self, seg: Segment) -> JointPath:
         """Start ``seg`` now (the command to return this tick)."""
@@ -402,11 +430,13 @@ class ProbeExecutor:
         self._defl_min = min(self._defl_min, defl)
         if self.stroking is not None and (cmd := stroke_tick(self, tick, seg)) is not None:
             return cmd
-        if (seg is not None and not seg.guarded and seg.kind not in ("comply", "retrace")
+        if (seg is not None and not seg.guarded
+                and seg.kind not in ("comply", "retrace", "release")
                 and tick.in_contact
-                and defl > self._defl_min + self.options.strain
-                and (path := self._comply(q, tick.obs)) is not None):
-            return path  # caught on the object: pressing on would bend the joint to its stop
+                and defl > self._defl_min + self.options.strain):
+            # caught on the object: pressing on would bend the joint to its stop
+            path = self._comply(q, tick.obs)
+            return path if path is not None else self._release(q, tick.obs)
         if seg is not None and seg.kind == "sweep" and not tick.in_contact and (
                 defl > self._defl0 + self.options.touch):
             # a sweep stops at the first touch: pressing on would only risk the finger

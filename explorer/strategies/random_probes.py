@@ -132,5 +132,6 @@ class RandomProbesStrategy(Strategy[RandomProbesOptions]):
         d = super().describe()
         if hasattr(self, "probes"):
             d.update(probes_drawn=self.drawn, probes_planned=self.planned,
-                     complies=self.probes.complies, stalls=self.probes.stalls)
+                     complies=self.probes.complies, releases=self.probes.releases,
+                     stalls=self.probes.stalls)
         return d

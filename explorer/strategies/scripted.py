@@ -87,5 +87,6 @@ class ScriptedStrategy(Strategy[ScriptedOptions]):
         """
         d = super().describe()
         if hasattr(self, "probes"):
-            d.update(complies=self.probes.complies, stalls=self.probes.stalls)
+            d.update(complies=self.probes.complies, releases=self.probes.releases,
+                     stalls=self.probes.stalls)
         return d

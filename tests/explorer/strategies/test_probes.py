@@ -126,8 +126,36 @@ def test_following_the_finger_stops_at_comply_limit(kin, limit) -> None:
     q1 = ex.q_ref
     assert ex.next_command(_tick(0.3, q1, (0.0, 0.0), False, done=True), lambda: None)
     again = ex.next_command(_tick(0.31, q1, (0.0, 0.06), True), lambda: None)
-    assert (again is not None) == (limit > 1)
+    # followed again under the limit; at it, released (below), never dragged on
+    assert isinstance(again, JointPath)
     assert ex.complies == min(limit, 2)
+    assert ex.releases == (1 if limit == 1 else 0)
+
+
+def test_a_finger_caught_past_comply_limit_is_released_not_dragged(kin) -> None:
+    # measured before: with the follows used up, a retreat dragged the caught finger
+    # from 6 to 29 degrees (onto its stop: a rigid collision)
+    ex, plan, q0 = _start(kin)
+    q, _ = _to_contact(ex, plan, q0, (0.0, 0.26))
+    ex.options = ProbeOptions(sweep=0.0, comply_limit=1)
+    assert isinstance(ex.next_command(_tick(0.21, q, (0.0, 0.32), True), lambda: None), JointPath)
+    q1 = ex.q_ref
+    assert ex.next_command(_tick(0.3, q1, (0.0, 0.0), False, done=True), lambda: None)
+    caught = np.array((0.0, 0.06))
+    release = ex.next_command(_tick(0.31, q1, tuple(caught), True), lambda: None)
+    assert isinstance(release, JointPath)
+    assert (ex.complies, ex.releases) == (1, 1)
+    # it unloads the joint where the link is, and the probe's way back is dropped
+    T_def = kin.link_poses(q1, caught)[FingerSpec.DISTAL]
+    assert np.allclose(distal_pose(kin, release.waypoints[-1])[:3, 3], T_def[:3, 3], atol=1e-4)
+    # still in contact and bending during the release: it is not interrupted
+    mid = release.waypoints[len(release.waypoints) // 2]
+    assert ex.next_command(_tick(0.32, mid, (0.0, 0.2), True), lambda: None) is None
+    # once it ends the next probe is asked for, from where the arm is
+    asked = []
+    ex.next_command(_tick(0.5, release.waypoints[-1], (0.0, 0.0), False, done=True),
+                    lambda: asked.append(True))
+    assert asked == [True]
 
 
 def _approach_started(kin) -> tuple[ProbeExecutor, float, PathFollower]:
