@@ -46,10 +46,12 @@ class PlannedOptions(ScriptedOptions):
     Transfers at ``max_velocity`` 1 rad/s and ``max_acceleration`` 4 rad/s^2 (the
     context's 0.3 and the executor's 2 are the defaults; the Panda allows 2.175-2.61 rad/s
     and 7.5-20 rad/s^2) raised ``coverage_5mm`` on each of 16 shapes measured (10 tuning,
-    6 test; ``notebooks/results/issue15/speed/``). They are not the default: in a 300 s
-    episode on ``gen:extrusion:100`` a back-off at 1 rad/s caught on the object and pressed
-    the finger past its joint limit (a rigid collision, 0.52 mm of penetration; none at
-    0.3 rad/s; ``notebooks/results/issue15/status-fe536bb/``).
+    6 test; ``notebooks/results/issue15/speed/``). They are not the default: with them, a
+    300 s episode on ``gen:extrusion:100`` ran retreats from a caught finger that the
+    0.3 rad/s one did not. One dragged the finger onto its stop (a rigid collision; such a
+    finger is now released instead), and one let it sink 0.52 mm into the object unsensed,
+    over the 0.3 mm the sweeper's margin covers
+    (``notebooks/results/issue15/status-fe536bb/``).
 
     ``planned`` strokes by default: ``stroke`` 0.12 m, ``blend`` and ``stroke_follow``
     100 rad/m (:class:`~explorer.strategies.probe_options.ProbeOptions`; ``stroke=0``

@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from explorer.runtime.planning_view import SweeperMapView
 from explorer.runtime.strategy import StrategyContext, Tick
+from explorer.strategies.caught import comply, release
 from explorer.strategies.lanes import lean_of
 from explorer.strategies.motions import (
     Clearance,
@@ -115,7 +116,7 @@ class ProbeExecutor:
                                o.empty_clearance)
         spec = ctx.finger
         self._tip_offset = spec.tip_distance - float(spec.distal_pose[2, 3])
-        self._tip = np.array([0.0, 0.0, self._tip_offset, 1.0])  # in the distal shape frame
+        self.tip = np.array([0.0, 0.0, self._tip_offset, 1.0])  # in the distal shape frame
         self.v_fast = o.max_velocity or ctx.max_joint_velocity
         self.v_slow = o.approach_velocity or 0.5 * ctx.max_joint_velocity
         self.q_ref = np.asarray(obs.q_arm, dtype=np.float64).copy()
@@ -339,60 +340,6 @@ class ProbeExecutor:
             q = w[-1]
         return segs
 
-    def _comply(self, q: NDArray, obs: Observation) -> JointPath | None:
-        """Follow the finger caught on the object, then go back to the probe's start.
-
-        The arm moves so that the undeflected distal link comes where the deflected
-        one is (the joint unloads where the link already is) or, where the wrist
-        cannot turn so, only shifts it by the tip's deflection (at the contact,
-        farther from the object than the deflected link). None when neither
-        plans with the rigid bodies kept clear, or the probe followed the finger
-        ``comply_limit`` times already.
-        """
-        if self._complied >= self.options.comply_limit or self.probe_frame is None:
-            return None
-        for T in self._unloaded_poses(q, obs):
-            plan = self.plan_lines(q, [T, self.probe_frame[0]], [False, False])
-            if plan is not None:
-                self._complied += 1
-                self.complies += 1
-                plan[0].kind, plan[1].kind = "comply", "retreat"
-                self._plan = plan[1:]
-                return self.send(plan[0])
-        return None
-
-    def _unloaded_poses(self, q: NDArray, obs: Observation) -> tuple[NDArray, NDArray]:
-        """Distal poses that unload a caught finger.
-
-        Onto the deflected link, or (where the wrist cannot turn so) shifted by
-        the tip's deflection.
-        """
-        kin = self.ctx.kinematics
-        T_def = kin.link_poses(q, obs.finger_angles)[FingerSpec.DISTAL]
-        T_now = distal_pose(kin, q)
-        return T_def, shifted(T_now, (T_def @ self._tip - T_now @ self._tip)[:3])
-
-    def _release(self, q: NDArray, obs: Observation) -> JointPath:
-        """End a probe whose caught finger may not be followed again, instead of dragging it.
-
-        Once ``comply_limit`` follows are used up (or none plans), a motion that
-        goes on pressing the caught finger bends its joint onto the stop (measured:
-        a retreat dragged it from 6 to 29 degrees in 2 s, a rigid collision). The
-        arm unloads the joint where the link is, as a comply move does, and the
-        probe ends there (its way back is dropped; the next probe starts from
-        there); where no such move plans, the arm stops where it is.
-        """
-        self.releases += 1
-        seg = Segment(q[None, :], self.v_slow, False)
-        for T in self._unloaded_poses(q, obs):
-            plan = self.plan_lines(q, [T], [False])
-            if plan is not None:
-                seg = plan[0]
-                break
-        seg.kind = "release"
-        self._plan = []
-        return self.send(seg)
-
     def send(self, seg: Segment) -> JointPath:
         """Start ``seg`` now (the command to return this tick)."""
         self._defl_min = self._defl_now
@@ -435,8 +382,8 @@ class ProbeExecutor:
                 and tick.in_contact
                 and defl > self._defl_min + self.options.strain):
             # caught on the object: pressing on would bend the joint to its stop
-            path = self._comply(q, tick.obs)
-            return path if path is not None else self._release(q, tick.obs)
+            path = comply(self, q, tick.obs)
+            return path if path is not None else release(self, q, tick.obs)
         if seg is not None and seg.kind == "sweep" and not tick.in_contact and (
                 defl > self._defl0 + self.options.touch):
             # a sweep stops at the first touch: pressing on would only risk the finger
