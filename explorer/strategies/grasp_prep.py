@@ -267,6 +267,5 @@ class GraspPrepStrategy(Strategy[GraspPrepOptions]):
             d.update(stage=self._stage, probes_planned=sum(len(q.entries) for q in seqs),
                      probes_started=sum(q.started for q in seqs), complete=done,
                      measured_box=[self._lo.tolist(), self._hi.tolist()],
-                     complies=self.probes.complies, releases=self.probes.releases,
-                     stalls=self.probes.stalls)
+                     **self.probes.counts())
         return d

@@ -379,8 +379,7 @@ class PlannedStrategy(Strategy[PlannedOptions]):
         """
         d = {**super().describe(), "cost": self.cost.describe(), "stats": dict(self.stats)}
         if hasattr(self, "probes"):
-            d.update(complies=self.probes.complies, releases=self.probes.releases,
-                     stalls=self.probes.stalls,
+            d.update(**self.probes.counts(),
                      time_by_motion={k: round(v, 3) for k, v in
                                      sorted(self.probes.time_by_kind.items())})
             if self.probes.stroking is not None:

@@ -321,6 +321,10 @@ class ProbeExecutor:
         self._plan = []
         return self.send(Segment(back, self.v_slow, False))
 
+    def counts(self) -> dict[str, int]:
+        """How often a probe followed a caught finger, released one, and stalled."""
+        return {"complies": self.complies, "releases": self.releases, "stalls": self.stalls}
+
     def set_plan(self, plan: list[Segment]) -> None:
         """Run ``plan`` once the motion now running ends."""
         self._plan = plan

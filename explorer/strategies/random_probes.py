@@ -132,6 +132,5 @@ class RandomProbesStrategy(Strategy[RandomProbesOptions]):
         d = super().describe()
         if hasattr(self, "probes"):
             d.update(probes_drawn=self.drawn, probes_planned=self.planned,
-                     complies=self.probes.complies, releases=self.probes.releases,
-                     stalls=self.probes.stalls)
+                     **self.probes.counts())
         return d

@@ -87,6 +87,5 @@ class ScriptedStrategy(Strategy[ScriptedOptions]):
         """
         d = super().describe()
         if hasattr(self, "probes"):
-            d.update(complies=self.probes.complies, releases=self.probes.releases,
-                     stalls=self.probes.stalls)
+            d.update(self.probes.counts())
         return d
