@@ -418,6 +418,11 @@ class ProbeExecutor:
                 seg.kind != "clear" or not self.transfer_ok(seg.waypoints[-1:])):
             # no contact on the whole approach: go back the way it came (a clearing
             # line too, where it ends too close beside the box for a transfer)
+            if defl > self._defl0 + self.options.touch:
+                # bent by a touch under the detector's threshold: the finger may be
+                # wedged (measured: pinched between two faces, 9 degrees); retrace at
+                # the approach's speed, not followed as a catch would be
+                return self.send(Segment(seg.waypoints[::-1], self.v_slow, False, "retrace"))
             return self.send(Segment(seg.waypoints[::-1], self.v_fast, False))
         if sweeper is not None and self._emptied:  # the rigid bodies may use what was emptied
             self.clear.update_map(MapSnapshot.of(SweeperMapView(sweeper)))

@@ -235,3 +235,32 @@ def test_no_motion_is_commanded_faster_than_the_arm_may_turn(kin) -> None:
         ProbeOptions(**{name: ARM_VELOCITY_LIMIT})  # at the limit: accepted
         with pytest.raises(ValueError, match=f"{name} must be at most the arm's joint speed"):
             ProbeOptions(**{name: ARM_VELOCITY_LIMIT * 1.01})
+
+
+@pytest.mark.parametrize(("bend", "kind"), [(0.0, ""), (0.05, ""), (0.1, "retrace")])
+def test_an_approach_that_ended_bent_under_the_threshold_retraces_slowly(
+        kin, bend, kind) -> None:
+    # measured on gen:extrusion:100: an approach pinched the finger between two faces
+    # (9 degrees, under the detector's 15); its way back at 0.3 rad/s caught it, and the
+    # moves that followed it let the link sink 0.52 mm unsensed
+    ex, _, q0 = _start(kin)
+    ex.options = ProbeOptions(sweep=0.0, max_velocity=1.0)
+    ex.reset(ex.ctx, Observation(0.0, q0, np.zeros(2)), ex.lo, ex.hi)
+    site = Site(p=np.array([0.5, 0.0, ex.hi[2]]), d=np.array([0.0, 0.0, -1.0]), top=True)
+    plan = ex.plan_probe(site, Variant(0.0, 0.0))
+    assert plan is not None
+    plans = [list(plan)]
+    ex.next_command(_tick(0.0, q0, (0.0, 0.0), False, done=True),
+                    lambda: plans.pop() if plans else None)
+    for _ in range(len(plan) - 1):
+        ex.next_command(_tick(0.1, q0, (0.0, 0.0), False, done=True), lambda: None)
+    assert ex._current.kind == "approach"
+    end = plan[-1].waypoints[-1]
+    back = ex.next_command(_tick(0.2, end, (bend, 0.0), False, done=True), lambda: None)
+    assert isinstance(back, JointPath)
+    assert np.allclose(back.waypoints[::-1], plan[-1].waypoints)  # the way it came
+    assert ex._current.kind == kind
+    assert back.max_velocity == pytest.approx(ex.v_slow if kind else ex.v_fast)
+    if kind:  # bending further on the way back is not followed as a catch
+        mid = back.waypoints[len(back.waypoints) // 2]
+        assert ex.next_command(_tick(0.3, mid, (bend + 0.1, 0.0), True), lambda: None) is None
