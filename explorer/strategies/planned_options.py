@@ -43,15 +43,16 @@ class PlannedOptions(ScriptedOptions):
             many times; a new site within ``lane_spacing / 2`` of an earlier one is
             left out.
 
-    Transfers at ``max_velocity`` 1 rad/s and ``max_acceleration`` 4 rad/s^2 (the
-    context's 0.3 and the executor's 2 are the defaults; the Panda allows 2.175-2.61 rad/s
-    and 7.5-20 rad/s^2) raised ``coverage_5mm`` on each of 16 shapes measured (10 tuning,
-    6 test; ``notebooks/results/issue15/speed/``). They are not the default: with them, a
-    300 s episode on ``gen:extrusion:100`` ran retreats from a caught finger that the
-    0.3 rad/s one did not. One dragged the finger onto its stop (a rigid collision; such a
-    finger is now released instead), and one let it sink 0.52 mm into the object unsensed,
-    over the 0.3 mm the sweeper's margin covers
-    (``notebooks/results/issue15/status-fe536bb/``).
+    Transfers run at ``max_velocity`` 1 rad/s and ``max_acceleration`` 4 rad/s^2 (the
+    executor's defaults are the context's 0.3 and 2; the Panda allows 2.175-2.61 rad/s and
+    7.5-20 rad/s^2; guarded approaches and strokes keep their own, slower speeds). Against
+    0.3 rad/s they raised ``coverage_5mm`` on each of 16 shapes measured (10 tuning, 6 test;
+    ``notebooks/results/issue15/speed/``). They became the default once the two ways they
+    had hurt a finger on ``gen:extrusion:100`` were closed: a retreat that dragged a caught
+    finger onto its stop (such a finger is now released) and the way back of an approach
+    that had wedged the finger unsensed (it now retraces its line slowly)
+    (``notebooks/results/issue15/status-fe536bb/``, ``status-8e879be/``). ``--option
+    max_velocity=0.3 --option max_acceleration=2.0`` gives the slower transfers back.
 
     ``planned`` strokes by default: ``stroke`` 0.12 m, ``blend`` and ``stroke_follow``
     100 rad/m (:class:`~explorer.strategies.probe_options.ProbeOptions`; ``stroke=0``
@@ -59,8 +60,8 @@ class PlannedOptions(ScriptedOptions):
     15 tuning shapes (the five shipped ones, ``gen:FAMILY:0-1``), seed 0, no noise: median
     ``coverage_5mm`` 0.106 in 60 s and 0.465 in 300 s (where the prior, ``refine``, is laid
     out again denser once its sites are used up), 0 rigid collisions; with the transfers at
-    1 rad/s (``--option max_velocity=1.0 --option max_acceleration=4.0``) the default box
-    gives 0.287 in 60 s (0.183) and 0.651 in 300 s (0.617). In 300 s one of the 15 maps was
+    1 rad/s the default box gave 0.287 in 60 s (0.183) and 0.651 in 300 s (0.617), and
+    0.266 in 60 s at ``8e879be``. In 300 s one of the 15 maps was
     unsound
     (``gen:extrusion:0``: the simulated finger slipped into the concave triangle mesh
     unsensed; concave meshes now collide as solid pieces, and that map is sound).
@@ -78,6 +79,9 @@ class PlannedOptions(ScriptedOptions):
     stroke: float = 0.12
     blend: bool = True
     stroke_follow: float = 100.0
+    # transfers at 1 rad/s and 4 rad/s^2 (the executor's defaults: the context's 0.3, and 2)
+    max_velocity: float | None = 1.0
+    max_acceleration: float = 4.0
     plan_time: float = 3.0
     plan_checks: int = 15
     candidates: int = 6
