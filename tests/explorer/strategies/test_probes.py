@@ -241,8 +241,8 @@ def test_no_motion_is_commanded_faster_than_the_arm_may_turn(kin) -> None:
 def test_an_approach_that_ended_bent_under_the_threshold_retraces_slowly(
         kin, bend, kind) -> None:
     # measured on gen:extrusion:100: an approach pinched the finger between two faces
-    # (9 degrees, under the detector's 15); its way back at 0.3 rad/s caught it, and the
-    # moves that followed it let the link sink 0.52 mm unsensed
+    # (9 degrees, under the detector's 15); its way back caught it, and the moves that
+    # followed it let the link sink 0.52 mm unsensed
     ex, _, q0 = _start(kin)
     ex.options = ProbeOptions(sweep=0.0, max_velocity=1.0)
     ex.reset(ex.ctx, Observation(0.0, q0, np.zeros(2)), ex.lo, ex.hi)
