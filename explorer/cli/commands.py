@@ -76,6 +76,7 @@ def episode_config_of(args: argparse.Namespace) -> Any:
     from explorer.cli import checks
     from explorer.runtime.config import (
         episode_config,
+        parse_contact_radius,
         parse_friction,
         parse_object,
         parse_options,
@@ -100,6 +101,8 @@ def episode_config_of(args: argparse.Namespace) -> Any:
     )  # fmt: skip
     if getattr(args, "object_skin", None) is not None:
         cfg = dataclasses.replace(cfg, object_skin=args.object_skin)
+    if getattr(args, "contact_radius", None) is not None:
+        cfg = dataclasses.replace(cfg, contact_radius=parse_contact_radius(args.contact_radius))
     if getattr(args, "option", None):
         cfg = dataclasses.replace(cfg, strategy_options={**cfg.strategy_options,
                                                          **parse_options(args.option)})

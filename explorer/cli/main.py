@@ -21,17 +21,9 @@ import warnings
 from collections.abc import Iterator, Sequence
 
 from explorer.cli.interrupts import Terminated
-from explorer.cli.parser import build_parser
+from explorer.cli.parser import build_parser, one_line
 from explorer.exceptions import ExplorerError, InvalidInputError, MapFormatError
 from explorer.io.quiet import flush_c_stdio
-
-
-def one_line(text: str) -> str:
-    """``text`` on one line: newlines and other control characters escaped."""
-    return "".join(
-        c if c.isprintable() or c == " " else repr(c)[1:-1] if c in "\n\r\t" else f"\\x{ord(c):02x}"
-        for c in text
-    )
 
 
 def _say(kind: str, msg: str) -> None:

@@ -9,10 +9,19 @@ from typing import Any
 from explorer.cli import commands
 
 
+def one_line(text: str) -> str:
+    """``text`` on one line: newlines and other control characters escaped."""
+    return "".join(
+        c if c.isprintable() or c == " " else repr(c)[1:-1] if c in "\n\r\t" else f"\\x{ord(c):02x}"
+        for c in text
+    )
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> Any:
-        # one line, exit 2 (argparse's default prints the whole usage first)
-        print(f"explorer: error: {message}", file=sys.stderr)
+        # one line, exit 2 (argparse's default prints the whole usage first); an argument
+        # with a line break in it is shown escaped, not split
+        print(f"explorer: error: {one_line(message)}", file=sys.stderr)
         raise SystemExit(2)
 
 
@@ -52,6 +61,12 @@ def _run(sub: Sub) -> None:
                    help="the target volume [m], a box that holds the object (default: the "
                    "object's box grown on each side by 10-40 mm drawn from the seed, as a "
                    "camera would give it)")
+    r.add_argument("--contact-radius", default=None, metavar="VOXELS|none",
+                   help="a contact set localizes once one of its voxels lies within this many "
+                   "voxels of all the others, and only such voxels become Contact (default "
+                   "1.5: the contact error is then at most 1.87 voxels); none: the paper's "
+                   "40 mm span, whose Contact voxels may be patches up to the span off the "
+                   "object")
     r.add_argument("--object-skin", type=float, default=None, metavar="M",
                    help="how far [m] the simulated object collides outside its true solid "
                    "(default 0.0001: a skin that takes the solver's sinking; 0: as it is)")

@@ -122,7 +122,7 @@ def episode_config(name: str, budget: float = 600.0, noise: str = "none", seed: 
         # 0.02 mm into the skin and not into the true solid (measured; the test asserts
         # the penetration stays within this margin)
         margin=margin, tip_margin=max(0.0, 2.0 * REPRODUCTION_PENETRATION - margin),
-        span_threshold=0.040, contact_thickness=None,  # the paper's span alone
+        span_threshold=0.040, contact_thickness=None, contact_radius=None,  # the paper's span
         contact_threshold_deg=15.0,
         friction_cone=None,  # the paper's Algorithm 1, every candidate in each set
     )  # fmt: skip

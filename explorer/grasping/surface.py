@@ -1,7 +1,11 @@
 """Surface points of a map: its localized contact sets with their normals, off the table.
 
 Step 1 of grasp planning: the localized contact sets (``set_status`` 1) with a
-finite normal give the centroid of their voxels and their outward normal. Sets
+finite normal give the centroid of their voxels and their outward normal; so do the
+patches the sweeper closed as bounding surfaces (``set_status`` 2 with a finite
+``set_spans``: a sheet or a line on the surface, within the span threshold, that the
+radius rule does not call Contact; the object touches it, and lies behind it). Sets
+the strategy closed because nothing narrowed them (no span) are not used. Sets
 at the table (centroid within ``table_clearance`` of the table top, or normal
 within 30 deg of up near it) are not the object and are skipped.
 """
@@ -22,6 +26,8 @@ from explorer.map.voxel_map import VoxelMap
 
 #: ``set_status`` of a localized contact set.
 LOCALIZED = 1
+#: ``set_status`` of a bounding surface (a patch, when its ``set_spans`` is finite).
+BOUNDING = 2
 
 
 @dataclass(frozen=True)
@@ -71,7 +77,7 @@ def read_map(source: str | Path | VoxelMap, arrays: Mapping[str, NDArray] | None
 def localized_surface(
     vmap: VoxelMap, arrays: Mapping[str, NDArray], options: GraspOptions | None = None
 ) -> tuple[list[SurfacePoint], int]:
-    """The localized sets of a map as surface points, and how many lay on the table.
+    """The localized sets and patches of a map as surface points, and how many lay on the table.
 
     Raises:
         MapFormatError: the ``set_*`` arrays are inconsistent.
@@ -84,8 +90,11 @@ def localized_surface(
     offsets = np.asarray(arrays["set_offsets"]).reshape(-1)
     voxels = np.asarray(arrays["set_voxels"]).reshape(-1)
     normals = np.asarray(arrays["set_normals"], dtype=np.float64).reshape(-1, 3)
+    spans = np.asarray(arrays.get("set_spans", np.full(len(status), np.nan)),
+                       dtype=np.float64).reshape(-1)
     n = len(status)
-    if len(offsets) != n + 1 or len(normals) != n or (n and offsets[-1] != len(voxels)):
+    if (len(offsets) != n + 1 or len(normals) != n or len(spans) != n
+            or (n and offsets[-1] != len(voxels))):
         raise MapFormatError(
             f"contact-set arrays disagree: {n} statuses, {len(offsets)} offsets, "
             f"{len(normals)} normals, {len(voxels)} voxels"
@@ -97,7 +106,9 @@ def localized_surface(
     for i in range(n):
         nrm = normals[i]
         keys_i = voxels[offsets[i]:offsets[i + 1]]
-        if status[i] != LOCALIZED or len(keys_i) == 0 or not np.all(np.isfinite(nrm)):
+        patch = status[i] == BOUNDING and np.isfinite(spans[i])
+        if (status[i] != LOCALIZED and not patch) or len(keys_i) == 0 \
+                or not np.all(np.isfinite(nrm)):
             continue
         if np.any(keys_i < 0) or np.any(keys_i >= total):
             raise MapFormatError(f"contact set {i} has voxel keys outside the target grid")

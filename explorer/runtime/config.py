@@ -157,6 +157,14 @@ class EpisodeConfig:
             contact leaves (two margins, and a tilted face's staircase: a sheet or
             line on the surface; ``SweeperOptions.thickness_threshold`` in
             :mod:`explorer.sweeping.sweeper`); None: the span alone, as the paper.
+            Used only when ``contact_radius`` is None.
+        contact_radius: the radius rule [voxels]: a set localizes once one of its
+            voxels lies within this many voxels of every other one, and only such
+            voxels become Contact (``SweeperOptions.contact_radius``): each Contact
+            voxel is then within this of the voxel that holds the contact, so the
+            contact error is at most this plus 0.37 voxel, on any object. A pad's
+            sheet or line stays PossibleContact. None: the span rule
+            (``span_threshold`` and ``contact_thickness``), as the paper.
         tip_margin: extra sweeper margin [m] at the distal link's tip while no
             contact is detected (:class:`explorer.sweeping.sweeper.SweeperOptions`), against
             the unsensed sinking of a force through the compliant joint; None:
@@ -194,6 +202,7 @@ class EpisodeConfig:
     margin: float | None = None
     span_threshold: float = 0.040
     contact_thickness: float | None = 2.0
+    contact_radius: float | None = 1.5
     tip_margin: float | None = None
     contact_threshold_deg: float = 15.0
     stall_lag: float | None = 0.003
@@ -217,10 +226,12 @@ class EpisodeConfig:
             raise InvalidInputError(
                 f"resolution must be a positive length [m], got {self.resolution!r}"
             )
-        ct = self.contact_thickness
-        if ct is not None and not (isinstance(ct, int | float) and math.isfinite(ct) and ct >= 0):
-            raise InvalidInputError(
-                f"contact_thickness must be a number of voxels >= 0 or None, got {ct!r}")
+        for name in ("contact_thickness", "contact_radius"):
+            ct = getattr(self, name)
+            if ct is not None and not (
+                    isinstance(ct, int | float) and math.isfinite(ct) and ct >= 0):
+                raise InvalidInputError(
+                    f"{name} must be a number of voxels >= 0 or None, got {ct!r}")
         lag = self.stall_lag
         if lag is not None and not (
             isinstance(lag, int | float) and np.isfinite(lag) and lag > 0
@@ -299,6 +310,24 @@ def parse_friction(text: str) -> float | None:
             f"--friction-cone takes a friction coefficient >= 0 or 'none', got {text!r}"
         )
     return mu
+
+
+def parse_contact_radius(text: str) -> float | None:
+    """``--contact-radius``: a number of voxels >= 0, or ``none`` (the paper's span rule).
+
+    Raises:
+        InvalidInputError: neither.
+    """
+    if text.strip().lower() == "none":
+        return None
+    try:
+        r = float(text)
+    except ValueError:
+        r = math.nan
+    if not (math.isfinite(r) and r >= 0):
+        raise InvalidInputError(
+            f"--contact-radius takes a number of voxels >= 0 or 'none', got {text!r}")
+    return r
 
 
 def parse_options(items: Sequence[str]) -> dict[str, Any]:

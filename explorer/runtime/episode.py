@@ -147,6 +147,8 @@ class EpisodeRuntime:
                     span_threshold=cfg.span_threshold,
                     thickness_threshold=(None if cfg.contact_thickness is None
                                          else cfg.contact_thickness * cfg.resolution),
+                    contact_radius=(None if cfg.contact_radius is None
+                                    else cfg.contact_radius * cfg.resolution),
                     tip_margin=self.tip_margin,
                     edge_radius=world.spec.edge_radius,
                     contact_model=(

@@ -129,9 +129,15 @@ class PlannedStrategy(Strategy[PlannedOptions]):
         return self.probes.next_command(tick, self._next_probe, sweeper)
 
     def _collect_followups(self, sweeper: Sweeper) -> None:
-        """Follow-up sites around every contact set localized since the last call."""
+        """Follow-up sites around every contact set localized since the last call.
+
+        And around every patch the sweeper closed as a bounding surface (a set with a
+        span: :mod:`explorer.sweeping.classify`'s radius rule), which the span rule
+        would have localized.
+        """
         grid = sweeper.map.grid
-        for s in sweeper.sets_with(SetStatus.LOCALIZED):
+        patches = [s for s in sweeper.sets_with(SetStatus.BOUNDING) if s.span is not None]
+        for s in sorted(sweeper.sets_with(SetStatus.LOCALIZED) + patches, key=lambda s: s.id):
             if s.id in self._seen_sets:
                 continue
             self._seen_sets.add(s.id)

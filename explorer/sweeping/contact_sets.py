@@ -5,9 +5,15 @@ the sensing link's surface and is not yet Empty. Later motion removes the
 voxels that come inside the finger (step 4). It ends (step 5) as
 
 - ``LOCALIZED`` when its extent — the largest distance between two of its voxel
-  centres — falls to the span threshold (6A; its voxels become Contact),
-- ``BOUNDING`` when the caller closes it because no motion can narrow it (6B;
-  its voxels stay PossibleContact and bound the object from outside), or
+  centres — falls to the span threshold (6A; its voxels become Contact), or, under
+  the radius rule, when one of its voxels lies within the contact radius of all the
+  others (only such voxels become Contact: each is then within that radius of the
+  voxel that holds the contact),
+- ``BOUNDING`` when the caller closes it because no motion can narrow it (7B;
+  its voxels stay PossibleContact and bound the object from outside), or, under
+  the radius rule, when the sweeper finds it a sheet or a line on the surface that
+  the span rule would have localized (a pad's or an edge's patch: an outer bound,
+  with its span; such a set still localizes if it narrows on to the radius), or
 - ``FALSE`` when it empties entirely: there was no contact in it after all.
 
 A localized set keeps narrowing if the finger passes through it again.
@@ -129,6 +135,51 @@ def span_within(centers: NDArray[np.float64], threshold: float) -> tuple[bool, f
         return False, side
     d = _max_pair_distance(np.ascontiguousarray(centers), threshold)
     return bool(d <= threshold), float(d)
+
+
+@nb.njit(cache=True)
+def _eccentricities(points):
+    n = points.shape[0]
+    out = np.zeros(n)
+    for a in range(n):
+        best = 0.0
+        for b in range(n):
+            dx = points[a, 0] - points[b, 0]
+            dy = points[a, 1] - points[b, 1]
+            dz = points[a, 2] - points[b, 2]
+            d = dx * dx + dy * dy + dz * dz
+            if d > best:
+                best = d
+        out[a] = np.sqrt(best)
+    return out
+
+
+def eccentricities(centers: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Each of ``centers``' (n, 3) largest distance [m] to another of them (0 for one)."""
+    if len(centers) == 0:
+        return np.empty(0)
+    return _eccentricities(np.ascontiguousarray(centers, dtype=np.float64))
+
+
+def eccentricities_reference(centers: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Pure-numpy twin of :func:`eccentricities` (quadratic memory; small sets only)."""
+    if len(centers) == 0:
+        return np.empty(0)
+    d = centers[:, None, :] - centers[None, :, :]
+    return np.sqrt((d * d).sum(axis=2).max(axis=1))
+
+
+def radius_core(centers: NDArray[np.float64], radius: float) -> NDArray[np.bool_] | None:
+    """Which of voxel ``centers`` lie within ``radius`` [m] of every other one.
+
+    Those are the radius rule's Contact voxels; None when there are none (the span alone
+    shows it for a large set: no point is within less than half the span of all).
+    """
+    within, _ = span_within(centers, 2.0 * radius)
+    if not within:
+        return None
+    core = eccentricities(centers) <= radius
+    return core if core.any() else None
 
 
 def span_of(centers: NDArray[np.float64]) -> float:

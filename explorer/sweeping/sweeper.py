@@ -7,7 +7,9 @@ contact flag of one instant and
    contact by ``tip_margin`` more at the sensing links' tips;
 2. removes those voxels from every active contact set (step 4), finds the sets
    that emptied entirely (false contacts), and localizes the sets whose extent
-   fell to the span threshold (step 6A: their voxels become Contact);
+   fell to the span threshold (step 6A: their voxels become Contact), or, under
+   ``SweeperOptions.contact_radius``, the sets with a voxel within that radius of
+   all the others (only those voxels become Contact);
 3. on contact onset — and, while contact lasts, each time the sensing link has
    moved ``reopen_distance`` since the last set opened — opens a new set of the
    non-Empty voxels touching the sensing link's surface (step 3).
@@ -27,8 +29,9 @@ from numpy.typing import ArrayLike, NDArray
 from explorer.exceptions import InvalidInputError
 from explorer.map.link_voxels import LinkVoxelizer
 from explorer.map.voxel_map import State, VoxelMap, candidate_box
+from explorer.sweeping.classify import classify
 from explorer.sweeping.contact_model import FrictionCone, TorqueReading
-from explorer.sweeping.contact_sets import ContactSet, SetStatus, freeze, sheet_within, span_within
+from explorer.sweeping.contact_sets import ContactSet, SetStatus, freeze
 from robots.poses import as_pose_fast, invert
 from robots.shapes import Box, Shape
 
@@ -74,6 +77,15 @@ class SweeperOptions:
             beside the finger (a 40 mm span admits those: they put Contact voxels
             15-30 mm off the object). A set whose normal cannot be estimated does
             not localize. None: the span alone (the paper).
+        contact_radius: when given, the radius rule replaces the span rule (and the
+            thickness one): a set localizes once one of its voxels lies within this
+            [m] of every other one of its voxels, and only such voxels become
+            Contact. Since the set keeps a voxel that holds the contact, every
+            Contact voxel is then within this of one, whatever the object's shape:
+            a sheet or a line the pad left over an edge, whose voxels a span rule
+            would all call Contact though the object may be under few of them,
+            stays PossibleContact (an outer bound). A localized set that narrows on
+            paints the voxels that come within the radius. None: the span rule.
     """
 
     margin: float = 0.0005
@@ -83,13 +95,15 @@ class SweeperOptions:
     tip_margin: float = 0.0
     edge_radius: float = 0.0
     thickness_threshold: float | None = None
+    contact_radius: float | None = None
 
     def __post_init__(self) -> None:
-        t = self.thickness_threshold
-        if t is not None and not (isinstance(t, int | float) and np.isfinite(t) and t >= 0):
-            raise InvalidInputError(
-                f"SweeperOptions.thickness_threshold must be a length >= 0 [m] or None, got {t!r}"
-            )
+        for name in ("thickness_threshold", "contact_radius"):
+            t = getattr(self, name)
+            if t is not None and not (isinstance(t, int | float) and np.isfinite(t) and t >= 0):
+                raise InvalidInputError(
+                    f"SweeperOptions.{name} must be a length >= 0 [m] or None, got {t!r}"
+                )
         for name in ("margin", "span_threshold", "tip_margin", "edge_radius"):
             v = getattr(self, name)
             if not isinstance(v, int | float) or not np.isfinite(v) or v < 0:
@@ -401,35 +415,7 @@ class Sweeper:
         return s.id
 
     def _classify(self, t: float) -> list[int]:
-        grid = self.map.grid
-        localized = []
-        thr = self.options.span_threshold
-        thick = self.options.thickness_threshold
-        if thick is not None:  # float slack: centres of whole voxels differ by whole voxels
-            thick = thick + 1e-9
-        for s in self._sets:
-            if not s.dirty or s.status not in (SetStatus.OPEN, SetStatus.LOCALIZED):
-                continue
-            s.dirty = False
-            centers = grid.centers(grid.unlinear(s.voxels))
-            within, span = span_within(centers, thr)
-            if s.status is SetStatus.LOCALIZED:
-                s.span = span
-                s.normal = self._normal(s, centers)
-                continue
-            n = None
-            if within and thick is not None:
-                n = self._normal(s, centers)
-                within = sheet_within(centers, n, thick, self.options.margin,
-                                        self.map.resolution)
-            if within:
-                s.status = SetStatus.LOCALIZED
-                s.span = span
-                s.t_closed = t
-                s.normal = self._normal(s, centers) if n is None else n
-                self.map.set_states(grid.unlinear(s.voxels), State.CONTACT)
-                localized.append(s.id)
-        return localized
+        return classify(self._sets, self.map, self.options, self._normal, t)
 
     def _normal(self, s: ContactSet, centers: NDArray[np.float64]) -> NDArray[np.float64]:
         """Object surface normal: the finger's outward surface normal there, reversed.

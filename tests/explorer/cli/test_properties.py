@@ -91,7 +91,8 @@ NUMBERS = st.sampled_from(["0", "-1", "-5", "1e306", "inf", "-inf", "nan", "1e-9
                            "0.001", "5", "10", "2e9", "x", "", "0x10", "1_000", "\n",
                            "4294967296"])
 FLAGS = st.sampled_from(["--seed", "--budget", "--resolution", "--scale", "--yaw",
-                         "--position", "--target", "--friction-cone", "--noise", "--strategy",
+                         "--position", "--target", "--friction-cone", "--contact-radius",
+                         "--noise", "--strategy",
                          "--object", "--cost", "--bogus", "-x"])
 WORDS = st.sampled_from(["box", "sphere:0.02", "cylinder:0.02,0.1", "gen:union:100",
                          "gen:nope:1", "l_block", "scripted", "random", "planned", "paper",

@@ -90,6 +90,8 @@ def test_run_writes_the_four_files_and_same_seed_gives_same_bytes(tmp_path, caps
         ["--position", "0.0", "0.0"],  # inside the arm's base
         ["--object-skin", "-0.001"],
         ["--object-skin", "nan"],
+        ["--contact-radius", "-1"],
+        ["--contact-radius", "span"],
         ["--option", "stroke"],  # no value
         ["--option", "=1"],  # no key
         ["--option", "no_such_option=1"],
@@ -104,6 +106,19 @@ def test_bad_flags_exit_2_with_one_line_and_write_nothing(tmp_path, capsys, argv
     err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
     assert len(err) == 1 and err[0].startswith("explorer: error:"), err
     assert not out.exists()
+
+
+def test_contact_radius_flag_reaches_the_config():
+    from explorer.cli.commands import episode_config_of
+    from explorer.cli.parser import build_parser
+
+    parser = build_parser()
+    base = ["run", "--budget", "1"]
+    assert episode_config_of(parser.parse_args(base)).contact_radius == 1.5
+    assert episode_config_of(parser.parse_args([*base, "--contact-radius", "2"])).contact_radius \
+        == 2.0
+    assert episode_config_of(parser.parse_args([*base, "--contact-radius", "None"])
+                             ).contact_radius is None
 
 
 def test_parse_object_forms(tmp_path):

@@ -47,9 +47,17 @@ def test_registered() -> None:
 #: ``planned`` strokes, and does localize on all five. The L-block localized 2 sets, 5.0
 #: mm off, while concave meshes collided as Bullet's triangle mesh, 1 mm proud of the
 #: solid; as solid pieces 0.1 mm out (the skin) its 13 sets stay open.
+#: Under the radius rule (``EpisodeConfig.contact_radius``, 1.5 voxels: a set localizes
+#: only once one voxel is within 1.5 voxels of all the others) no shape localizes a set
+#: in 60 s: the pokes' sets are sheets and lines along the pad and the tip's edges, which
+#: now close as bounding surfaces (the box, the cylinder and the sphere localized them
+#: under the span rule).
 _NO_LOCALIZED = {
     "u_channel": "10 contacts, every set open (9 before the thickness rule)",
     "l_block": "13 contacts, every set open (2 localized, 5.0 mm off, as a triangle mesh)",
+    "box": "no set within 1.5 voxels (the span rule localized its patches)",
+    "cylinder": "no set within 1.5 voxels (the span rule localized its patches)",
+    "sphere": "no set within 1.5 voxels (the span rule localized its patches)",
 }
 
 
@@ -78,7 +86,14 @@ def test_safe_sound_and_localizes(name: str) -> None:
 #: set each; before, 12.0 mm each). Since the rule allows for a tilted pad's staircase of
 #: voxels and the margin, the sphere and the L-block localize sets again, 5.6 and
 #: 5.0 mm off; the U-channel localizes none.
-_ERROR_GAP = {"sphere": "5.6 mm (1 set; 19.4 mm before the thickness rule)",
+#: Under the radius rule no shape has a Contact voxel in 60 s (see ``_NO_LOCALIZED``);
+#: the rule bounds the error of any it paints by 1.87 voxels.
+_ERROR_GAP = {"box": "no Contact voxel under the radius rule (one thin set within 2 mm "
+                     "under the span rule)",
+              "cylinder": "no Contact voxel under the radius rule (one thin set within 2 mm "
+                          "under the span rule)",
+              "sphere": "no Contact voxel (5.6 mm, 1 set, under the span rule; 19.4 mm "
+                        "before the thickness rule)",
               "l_block": "no Contact voxel (5.0 mm, 2 sets, as a triangle mesh; 24.0 mm "
                          "before the thickness rule)",
               "u_channel": "no Contact voxel (15.0 mm before)"}

@@ -40,10 +40,15 @@ def test_stroke_options_are_checked() -> None:
 
 @pytest.mark.slow
 def test_planned_strokes_the_box_soundly_and_covers_more_than_it_pokes() -> None:
-    """30 s on the box, strokes on vs off: measured 0.071 vs 0.023 ``coverage_5mm``."""
+    """30 s on the box, strokes on vs off: measured 0.071 vs 0.023 ``coverage_5mm``.
+
+    Measured under the paper's span rule (``contact_radius=None``): under the radius rule
+    neither localizes a set in 30 s (their sets are patches, closed as bounding surfaces),
+    and the comparison is of where the finger met the surface, which both rules see alike.
+    """
     out = {}
     for stroke in (0.0, 0.12):
-        cfg = EpisodeConfig(strategy="planned", budget=30.0, seed=0,
+        cfg = EpisodeConfig(strategy="planned", budget=30.0, seed=0, contact_radius=None,
                             strategy_options={"stroke": stroke, "blend": True})
         r = run_episode(cfg)
         m = r.metrics

@@ -2,7 +2,14 @@
 
 import numpy as np
 
-from explorer.sweeping.contact_sets import sheet_within, span_of, span_reference, span_within
+from explorer.sweeping.contact_sets import (
+    eccentricities,
+    eccentricities_reference,
+    sheet_within,
+    span_of,
+    span_reference,
+    span_within,
+)
 
 
 def test_span_matches_reference_and_threshold_decision():
@@ -18,6 +25,21 @@ def test_span_matches_reference_and_threshold_decision():
                 assert s == ref
             else:
                 assert s > thr
+
+
+def test_eccentricities_match_reference():
+    rng = np.random.default_rng(5)
+    for n in (0, 1, 2, 7, 300):
+        pts = rng.uniform(-0.03, 0.03, (n, 3))
+        ecc = eccentricities(pts)
+        ref = eccentricities_reference(pts)
+        assert ecc.shape == (n,)
+        np.testing.assert_allclose(ecc, ref, rtol=0, atol=1e-15)
+        if n > 1:  # the largest eccentricity is the span, the smallest at least half of it
+            assert np.isclose(ecc.max(), span_of(pts), rtol=0, atol=1e-15)
+            assert ecc.min() >= 0.5 * span_of(pts) - 1e-15
+    line = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [4.0, 0.0, 0.0]])
+    assert eccentricities(line).tolist() == [4.0, 3.0, 2.0, 4.0]
 
 
 def test_a_sheet_is_measured_against_what_a_flat_contact_leaves():

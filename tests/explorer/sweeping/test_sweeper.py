@@ -99,6 +99,69 @@ def test_fig3c_a_flat_face_under_the_pad_stays_a_bounding_surface():
         sw.close_bounding(s.id)
 
 
+def test_the_radius_rule_paints_only_voxels_near_every_other_one():
+    """Under ``contact_radius`` the corner roll of Fig. 3a localizes as the span rule does.
+
+    At no step is a voxel Contact that lies farther than the radius from another one.
+    """
+    r = 1.5 * R_
+    vmap = planar_map()
+    sw = Sweeper(vmap, {"distal": FINGER}, ["distal"],
+                 SweeperOptions(margin=0.0, reopen_distance=None, contact_radius=r))  # fmt: skip
+    sw.update({"distal": pad_pose([0, 0, 0], np.deg2rad(-30))}, True, 0.0)
+    angles = [*np.deg2rad(np.arange(-31, -90, -1)), -np.pi / 2,
+              *np.deg2rad(np.arange(-89, 0, 1)), 0.0]  # fmt: skip
+    t = 0.0
+    g = vmap.grid
+    for along in (0.0, -20 * R_, 20 * R_):
+        for th in angles:
+            t += 0.01
+            sw.update({"distal": pad_pose([0, 0, 0], th, along)}, True, t)
+            (s,) = sw.sets
+            c = g.centers(g.unlinear(s.voxels))
+            states = vmap.states_at(g.unlinear(s.voxels))
+            far = np.linalg.norm(c[:, None] - c[None], axis=2).max(axis=1) > r + 1e-12
+            # a voxel farther than r from some other one of the set is never Contact
+            assert not np.any(states[far] == State.CONTACT)
+            # the set localizes as soon as one voxel is near all the others, and those are
+            if s.status is SetStatus.LOCALIZED:
+                assert (~far).any() and np.all(states[~far] == State.CONTACT)
+            else:
+                assert far.all()
+    (s,) = sw.sets
+    assert s.status is SetStatus.LOCALIZED
+    assert g.unlinear(s.voxels).tolist() == [[95, 95, 0]]
+    assert vmap.states_at([[95, 95, 0]]).tolist() == [State.CONTACT]
+    assert strict_soundness_violations(vmap, [block_solid()]) == 0
+
+
+@pytest.mark.parametrize("radius", [None, 1.5 * R_])
+def test_a_short_pad_sheet_is_contact_only_under_the_span_rule(radius):
+    """A 20-voxel pad pressed flat on a face: a patch the span rule localizes.
+
+    The paper's 40 mm span calls the whole sheet Contact; the radius rule none of it (no
+    voxel is within 1.5 voxels of all the others), and closes it as a bounding surface.
+    """
+    pad = Box((20 * R_, 20 * R_, 20 * R_))
+    vmap = planar_map()
+    sw = Sweeper(vmap, {"distal": pad}, ["distal"],
+                 SweeperOptions(margin=0.0, reopen_distance=None, contact_radius=radius))
+    start = np.array([-30 * R_, 0.0, 0.0])
+    for k in range(25, 0, -1):  # approach from above: no contact yet
+        sw.update({"distal": pad_pose(start + np.array([0, k * R_, 0]), 0.0)}, False, -0.01 * k)
+    sw.update({"distal": pad_pose(start, 0.0)}, True, 0.0)
+    (s,) = sw.sets
+    contact = vmap.voxels_in_state(State.CONTACT)
+    if radius is None:
+        assert s.status is SetStatus.LOCALIZED and len(contact) == s.size >= 20
+    else:
+        assert s.status is SetStatus.BOUNDING and len(contact) == 0 and s.size >= 20
+        assert s.span is not None and 19 * R_ <= s.span <= 0.040
+        assert s.normal is not None and s.normal[1] > 0.99  # the face's outward normal, +y
+        assert np.all(vmap.states_at(vmap.grid.unlinear(s.voxels)) == State.POSSIBLE_CONTACT)
+        assert sw.stats()["contact_sets_bounding"] == 1
+
+
 def tip_pose(point, phi: float, side: int) -> np.ndarray:
     """Finger whose end-face corner sits on ``point``, axis at ``phi`` above +x.
 
