@@ -105,6 +105,12 @@ def _by_radius(sets: Sequence[ContactSet], vmap: VoxelMap, rules: Rules, normal_
         if not s.dirty or s.status is SetStatus.FALSE:
             continue
         s.dirty = False
+        # the index bounds give a lower bound of the span for free: most sets are far
+        # too wide for either rule, and their voxel centres need not be computed
+        side = float(np.max(s.hi - s.lo) - 1) * grid.resolution if s.size else 0.0
+        if side > 2.0 * r and (s.span is None if s.status is SetStatus.BOUNDING
+                               else side > rules.span_threshold):
+            continue
         centers = grid.centers(grid.unlinear(s.voxels))
         core = radius_core(centers, r)
         if core is not None:
