@@ -55,7 +55,8 @@ class ContactSet:
         span: largest distance [m] between two of its voxel centres, once localized or
             closed by the sweeper as a patch (a bounding set the caller closed has none).
         normal: estimated outward unit normal of the object's surface (the finger's
-            surface normal at the contact, reversed), once localized or closed as a bounding surface (paper V-D).
+            surface normal at the contact, reversed), once localized or closed as a
+            bounding surface (paper V-D).
         t_closed: time [s] it was localized, closed or found false.
         dirty: its voxels changed since the sweeper last classified it.
         lo, hi: index bounds (hi exclusive) of its voxels.
