@@ -158,6 +158,7 @@ def test_a_misspelled_name_gets_one_line_with_the_closest_name(lookup, error, ki
     (["run", "--strategy", "scriptd"], "strategy"),
     (["run", "--cost", "narowing"], "cost function"),
     (["bench", "planning", "--planner", "rrtstr"], "planner"),
+    (["bench", "episode", "--strategy", "planed"], "strategy"),
 ])
 def test_the_command_line_says_the_same_for_every_kind(flags, kind, tmp_path):
     r = subprocess.run([sys.executable, "-m", "explorer.cli", *flags], cwd=tmp_path,

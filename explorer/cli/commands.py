@@ -52,8 +52,10 @@ def bench(args: argparse.Namespace) -> int:
             result = run_sinking_benchmark()
     elif args.what == "episode":
         from explorer.evaluation.bench import bench_episode
+        from explorer.strategies import make_strategy
 
-        result = bench_episode(seed=args.seed, progress=progress)
+        make_strategy(args.strategy)  # a bad name fails before any output
+        result = bench_episode(seed=args.seed, progress=progress, strategy=args.strategy)
     elif args.what == "batch":
         from explorer.evaluation.bench import bench_batch
 

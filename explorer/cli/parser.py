@@ -149,6 +149,8 @@ def _bench(sub: Sub) -> None:
     b.add_argument("--seed", type=int, default=0)
     b.add_argument("--planner", default="rrtstar", help="for 'planning': the OMPL planner")
     b.add_argument("--cost", default="path_length", help="for 'planning': the cost spec")
+    b.add_argument("--strategy", default="planned",
+                   help="for 'episode': the strategy (default: planned, explorer run's)")
     b.set_defaults(func=commands.bench)
 
 

@@ -189,17 +189,22 @@ def bench_memory(
 
 
 def bench_episode(
-    seed: int = 0, budget: float = 30.0, progress: Callable[[str], None] | None = None
+    seed: int = 0, budget: float = 30.0, progress: Callable[[str], None] | None = None,
+    strategy: str = "planned",
 ) -> dict[str, Any]:
-    """Real-time factor of a default ``scripted`` episode (the whole closed loop)."""
+    """Real-time factor of a default episode of ``strategy`` (the whole closed loop).
+
+    The default is ``explorer run``'s strategy (``planned``), whose OMPL queries count in
+    the loop's wall time; ``planning_time_p50_s`` is their median.
+    """
     from explorer.evaluation.episodes import run_episode
     from explorer.runtime.config import EpisodeConfig
 
     say = progress or (lambda _msg: None)
-    cfg = EpisodeConfig(strategy="scripted", budget=budget, seed=seed)
+    cfg = EpisodeConfig(strategy=strategy, budget=budget, seed=seed)
     say("warming up (kernel compilation, URDF generation)")
-    run_episode(EpisodeConfig(strategy="scripted", budget=1.0, seed=seed))
-    say(f"running a {budget:.0f} s scripted episode on the default box")
+    run_episode(EpisodeConfig(strategy=strategy, budget=1.0, seed=seed))
+    say(f"running a {budget:.0f} s {strategy} episode on the default box")
     result = run_episode(cfg)
     m = result.metrics
     return {
@@ -209,7 +214,8 @@ def bench_episode(
         "sim_time_s": m["sim_time_s"],
         "loop_wall_time_s": m["loop_wall_time_s"],
         "wall_time_s": m["wall_time_s"],
-        "strategy": "scripted",
+        "planning_time_p50_s": m["planning_time_p50_s"],
+        "strategy": strategy,
         "object": result.object_placement,
         "contacts_detected": m["contacts_detected"],
         "seed": seed,
