@@ -44,6 +44,7 @@ HEADLINE_METRICS = (
     "finger_penetration_max_mm",
     "contacts_detected",
     "contact_sets_localized",
+    "contact_sets_bounding",
     "false_contacts",
     "contact_error_max_mm",
     "contact_error_mean_mm",
@@ -211,5 +212,5 @@ def _title(result: EpisodeResult) -> str:
     return (
         f"{result.object_placement.get('kind')} - {result.config.strategy} - "
         f"{m['sim_time_s']:.0f} s: {m['contact_sets_localized']} localized contacts, "
-        f"max error {err_s}"
+        f"{m.get('contact_sets_bounding', 0)} bounding, max error {err_s}"
     )

@@ -35,6 +35,7 @@ _TEXT_COLUMNS = frozenset({"label", "id", "object", "strategy", "cost", "noise",
 #: Its columns of counts.
 _INT_COLUMNS = frozenset({"seed", "soundness_violations", "soundness_violations_centre",
                           "rigid_collisions", "contacts_detected", "contact_sets_localized",
+                          "contact_sets_bounding",
                           "false_contacts", "map_nodes", "map_bytes"})
 
 
