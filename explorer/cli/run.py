@@ -52,6 +52,18 @@ def summary(result: EpisodeResult, files: dict[str, Path]) -> str:
             f"({result.strategy.get('probes_started')} of {result.strategy.get('probes_planned')} "
             "probes and lines laid out so far started); give it a longer --budget"
         )
+    idle = (result.strategy.get("time_by_motion") or {}).get("idle")
+    sim = result.metrics.get("sim_time_s") or 0.0
+    if idle is not None and sim > 0 and idle >= 0.9 * sim \
+            and not result.metrics.get("contacts_detected"):
+        no_candidate = (result.strategy.get("stats") or {}).get("no_candidate")
+        lines.append(
+            f"note: the {result.strategy.get('name')} strategy stood idle {idle:.0f} of "
+            f"{sim:.0f} s and touched nothing: no probe it laid out could start"
+            + (f" ({no_candidate} decisions found none)" if no_candidate is not None else "")
+            + "; options that turn or tilt the finger can put every probe's start where the "
+            "arm may not go (--option psi needs a longer --option standoff, e.g. 0.025)"
+        )
     pen = result.metrics.get("finger_penetration_max_mm")
     allowed = 1000.0 * (result.margin + result.tip_margin)
     if pen is not None and pen > allowed:

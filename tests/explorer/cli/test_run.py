@@ -210,6 +210,30 @@ def test_the_summary_says_when_the_finger_sank_deeper_than_the_margin() -> None:
     assert "1.84 mm" in note and "1.40 mm margin" in note and "unsound" in note
 
 
+def test_the_summary_says_when_the_strategy_stood_idle_and_touched_nothing() -> None:
+    """A strategy that never started a probe says so.
+
+    Measured: ``--option psi=0.785`` on the default box, 60 s: 0 contacts, idle 60 s, 63 of
+    63 decisions without a candidate (every probe's start out of the arm's space).
+    """
+    from types import SimpleNamespace
+
+    from explorer.cli.run import summary
+
+    def notes(idle: float, contacts: int) -> list[str]:
+        strategy = {"name": "planned", "time_by_motion": {"idle": idle, "approach": 60 - idle},
+                    "stats": {"no_candidate": 63}}
+        result = SimpleNamespace(margin=0.0003, tip_margin=0.0, strategy=strategy,
+                                 metrics={"sim_time_s": 60.0, "contacts_detected": contacts,
+                                          "finger_penetration_max_mm": 0.0})
+        return [x for x in summary(result, {}).splitlines() if x.startswith("note:")]
+
+    (note,) = notes(60.0, 0)
+    assert "idle 60 of 60 s" in note and "63 decisions" in note and "standoff" in note
+    assert notes(60.0, 3) == []  # it touched something: not idle for want of a start
+    assert notes(20.0, 0) == []  # it moved
+
+
 def test_options_reach_the_strategy_as_json_values():
     from explorer.runtime.config import parse_options
 
