@@ -293,23 +293,26 @@ def episode_config(
     )
 
 
+def _number_or_none(text: str, flag: str, what: str) -> float | None:
+    """A flag's value: a finite number >= 0, or ``none``; else a one-line refusal."""
+    if text.strip().lower() == "none":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value >= 0):
+        raise InvalidInputError(f"{flag} takes {what} >= 0 or 'none', got {text!r}")
+    return value
+
+
 def parse_friction(text: str) -> float | None:
     """``--friction-cone``: a friction coefficient >= 0, or ``none`` (Algorithm 1 as published).
 
     Raises:
         InvalidInputError: neither.
     """
-    if text.strip().lower() == "none":
-        return None
-    try:
-        mu = float(text)
-    except ValueError:
-        mu = math.nan
-    if not (math.isfinite(mu) and mu >= 0):
-        raise InvalidInputError(
-            f"--friction-cone takes a friction coefficient >= 0 or 'none', got {text!r}"
-        )
-    return mu
+    return _number_or_none(text, "--friction-cone", "a friction coefficient")
 
 
 def parse_contact_radius(text: str) -> float | None:
@@ -318,16 +321,7 @@ def parse_contact_radius(text: str) -> float | None:
     Raises:
         InvalidInputError: neither.
     """
-    if text.strip().lower() == "none":
-        return None
-    try:
-        r = float(text)
-    except ValueError:
-        r = math.nan
-    if not (math.isfinite(r) and r >= 0):
-        raise InvalidInputError(
-            f"--contact-radius takes a number of voxels >= 0 or 'none', got {text!r}")
-    return r
+    return _number_or_none(text, "--contact-radius", "a number of voxels")
 
 
 def parse_options(items: Sequence[str]) -> dict[str, Any]:

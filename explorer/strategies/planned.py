@@ -136,9 +136,10 @@ class PlannedStrategy(Strategy[PlannedOptions]):
         would have localized.
         """
         grid = sweeper.map.grid
-        patches = [s for s in sweeper.sets_with(SetStatus.BOUNDING) if s.span is not None]
-        for s in sorted(sweeper.sets_with(SetStatus.LOCALIZED) + patches, key=lambda s: s.id):
-            if s.id in self._seen_sets:
+        for s in sweeper.sets:  # in order of opening
+            if s.id in self._seen_sets or not (
+                    s.status is SetStatus.LOCALIZED
+                    or (s.status is SetStatus.BOUNDING and s.span is not None)):
                 continue
             self._seen_sets.add(s.id)
             n = s.normal

@@ -54,17 +54,19 @@ class Rules(Protocol):
 
 
 def is_patch(centers: NDArray[np.float64], normal: Callable[[], NDArray[np.float64]],
-             rules: Rules, resolution: float) -> tuple[bool, float]:
-    """The span rule on a set's voxel ``centers``: ``(within, span)``.
+             rules: Rules, resolution: float) -> tuple[bool, float, NDArray[np.float64] | None]:
+    """The span rule on a set's voxel ``centers``: ``(within, span, normal)``.
 
     ``normal()`` gives the set's normal estimate; it is called only when the thickness
-    is to be checked (the span passed).
+    is to be checked (the span passed), and what it gave is returned (else None).
     """
     within, span = span_within(centers, rules.span_threshold)
     thick = rules.thickness_threshold
+    n = None
     if within and thick is not None:
-        within = sheet_within(centers, normal(), thick + _SLACK, rules.margin, resolution)
-    return within, span
+        n = normal()
+        within = sheet_within(centers, n, thick + _SLACK, rules.margin, resolution)
+    return within, span, n
 
 
 def classify(sets: Sequence[ContactSet], vmap: VoxelMap, rules: Rules, normal_of: NormalOf,
@@ -87,11 +89,11 @@ def classify(sets: Sequence[ContactSet], vmap: VoxelMap, rules: Rules, normal_of
             s.span = span_within(centers, rules.span_threshold)[1]
             s.normal = normal_of(s, centers)
             continue
-        within, span = is_patch(centers, lambda: normal_of(s, centers), rules,  # noqa: B023
-                                vmap.resolution)
+        within, span, n = is_patch(centers, lambda: normal_of(s, centers), rules,  # noqa: B023
+                                   vmap.resolution)
         if within:
             s.status, s.span, s.t_closed = SetStatus.LOCALIZED, span, t
-            s.normal = normal_of(s, centers)
+            s.normal = normal_of(s, centers) if n is None else n
             vmap.set_states(grid.unlinear(s.voxels), State.CONTACT)
             localized.append(s.id)
     return localized
@@ -121,11 +123,11 @@ def _by_radius(sets: Sequence[ContactSet], vmap: VoxelMap, rules: Rules, normal_
                 localized.append(s.id)
             vmap.set_states(grid.unlinear(s.voxels[core]), State.CONTACT)
         elif s.status is SetStatus.OPEN:
-            within, span = is_patch(centers, lambda: normal_of(s, centers), rules,  # noqa: B023
-                                    vmap.resolution)
+            within, span, n = is_patch(centers, lambda: normal_of(s, centers),  # noqa: B023
+                                       rules, vmap.resolution)
             if within:
                 s.status, s.t_closed, s.span = SetStatus.BOUNDING, t, span
-                s.normal = normal_of(s, centers)
+                s.normal = normal_of(s, centers) if n is None else n
         elif s.status is SetStatus.BOUNDING and s.span is not None:
             s.span = span_of(centers)  # a patch the sweeper closed, narrowed since
             s.normal = normal_of(s, centers)

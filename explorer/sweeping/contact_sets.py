@@ -195,8 +195,7 @@ def span_reference(centers: NDArray[np.float64]) -> float:
     """Pure-numpy twin of :func:`span_of` (quadratic memory; small sets only)."""
     if len(centers) <= 1:
         return 0.0
-    d = centers[:, None, :] - centers[None, :, :]
-    return float(np.sqrt((d * d).sum(axis=2).max()))
+    return float(eccentricities_reference(centers).max())
 
 
 def thickness(centers: NDArray[np.float64], normal: NDArray[np.float64]) -> float:
