@@ -55,7 +55,12 @@ def bench(args: argparse.Namespace) -> int:
         from explorer.strategies import make_strategy
 
         make_strategy(args.strategy)  # a bad name fails before any output
-        result = bench_episode(seed=args.seed, progress=progress, strategy=args.strategy)
+        if args.record:
+            from explorer.io.recording import require_rerun
+
+            require_rerun()
+        result = bench_episode(seed=args.seed, progress=progress, strategy=args.strategy,
+                               record=args.record)
     elif args.what == "batch":
         from explorer.evaluation.bench import bench_batch
 
@@ -108,6 +113,11 @@ def episode_config_of(args: argparse.Namespace) -> Any:
     if getattr(args, "option", None):
         cfg = dataclasses.replace(cfg, strategy_options={**cfg.strategy_options,
                                                          **parse_options(args.option)})
+    if getattr(args, "record", None) is not None:
+        from explorer.io.recording import check_record_path, require_rerun
+
+        require_rerun()
+        cfg = dataclasses.replace(cfg, record=str(check_record_path(args.record)))
     checks.episode(cfg, shape)
     make_strategy(cfg.strategy, **cfg.strategy_options)  # fail early on a bad name or options
     return cfg
@@ -124,6 +134,14 @@ def run(args: argparse.Namespace) -> int:
     check_folder(out, OUTPUT_FILES)
     result, files = run_and_write(cfg, out, quiet=args.quiet)
     print(run_summary(result, files))
+    return 0
+
+
+def replay(args: argparse.Namespace) -> int:
+    """``explorer replay EPISODE_DIR``: the episode's Rerun recording, from its files."""
+    from explorer.io.recording import replay as write_replay
+
+    print(f"recording: {write_replay(args.episode, args.out)}")
     return 0
 
 

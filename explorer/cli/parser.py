@@ -72,8 +72,21 @@ def _run(sub: Sub) -> None:
                    "(default 0.0001: a skin that takes the solver's sinking; 0: as it is)")
     r.add_argument("--out", default=None,
                    help="output folder (default runs/<object>-<strategy>-seed<N>)")
+    r.add_argument("--record", default=None, metavar="PATH.rrd",
+                   help="also write a Rerun recording of the episode (the arm, the finger, its "
+                   "contacts and the map as it grows; needs the viz extra: pip install "
+                   "'space-sweeping-explorer[viz]')")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=commands.run)
+
+
+def _replay(sub: Sub) -> None:
+    rp = sub.add_parser("replay", help="write the Rerun recording of an episode folder after "
+                        "the fact (from its trajectory.npz, map.npz and episode.json)")
+    rp.add_argument("episode", metavar="EPISODE_DIR", help="the folder explorer run wrote")
+    rp.add_argument("--out", default=None, metavar="PATH.rrd",
+                    help="the recording (default EPISODE_DIR/episode.rrd)")
+    rp.set_defaults(func=commands.replay)
 
 
 def _many_episodes(p: argparse.ArgumentParser, out: str) -> None:
@@ -151,6 +164,9 @@ def _bench(sub: Sub) -> None:
     b.add_argument("--cost", default="path_length", help="for 'planning': the cost spec")
     b.add_argument("--strategy", default="planned",
                    help="for 'episode': the strategy (default: planned, explorer run's)")
+    b.add_argument("--record", action="store_true",
+                   help="for 'episode': also run it with a Rerun recording and report what "
+                   "recording costs (needs the viz extra)")
     b.set_defaults(func=commands.bench)
 
 
@@ -162,7 +178,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="explorer", description="Space-Sweeping exploration by touch.")
     p.add_argument("--debug", action="store_true", help=DEBUG_HELP)
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for add in (_run, _batch, _grasps, _compare, _reproduce, _export, _bench):
+    for add in (_run, _replay, _batch, _grasps, _compare, _reproduce, _export, _bench):
         add(sub)
     for sp in sub.choices.values():
         sp.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,

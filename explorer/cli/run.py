@@ -23,7 +23,7 @@ from explorer.io.safe_write import check_folder, staged
 from explorer.runtime.config import EpisodeConfig
 
 #: The files ``explorer run`` writes into its folder.
-OUTPUT_FILES = ("episode.json", "map.npz", "map.png", "object.obj")
+OUTPUT_FILES = ("episode.json", "map.npz", "map.png", "object.obj", "trajectory.npz")
 
 
 def default_out_dir(cfg: EpisodeConfig) -> Path:
@@ -114,10 +114,13 @@ def run_and_write(cfg: EpisodeConfig, out: Path | None, quiet: bool = False) -> 
                 update(t)
 
         try:
-            result = run_episode(cfg, progress=progress)
+            # the per-tick trace is kept for trajectory.npz (explorer replay reads it)
+            result = run_episode(cfg, progress=progress, record=True)
         finally:
             close()
         with staged(folder):
             files = write_outputs(result, folder)
             check()
+    if cfg.record is not None:
+        files["recording"] = Path(cfg.record)
     return result, files

@@ -17,6 +17,7 @@ import os
 import platform
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -190,12 +191,15 @@ def bench_memory(
 
 def bench_episode(
     seed: int = 0, budget: float = 30.0, progress: Callable[[str], None] | None = None,
-    strategy: str = "planned",
+    strategy: str = "planned", record: bool = False,
 ) -> dict[str, Any]:
     """Real-time factor of a default episode of ``strategy`` (the whole closed loop).
 
     The default is ``explorer run``'s strategy (``planned``), whose OMPL queries count in
-    the loop's wall time; ``planning_time_p50_s`` is their median.
+    the loop's wall time; ``planning_time_p50_s`` is their median. With ``record``, the
+    same episode runs again with a Rerun recording (into a temporary folder), and the
+    figures say what recording cost: its real-time factor, the recorder's own time in the
+    loop and in all, and the loss of real-time factor (``record_cost``, a fraction).
     """
     from explorer.evaluation.episodes import run_episode
     from explorer.runtime.config import EpisodeConfig
@@ -220,6 +224,29 @@ def bench_episode(
         "contacts_detected": m["contacts_detected"],
         "seed": seed,
         "python": platform.python_version(),
+    } | (_bench_record(cfg, m, say) if record else {})
+
+
+def _bench_record(cfg: Any, plain: dict[str, Any], say: Callable[[str], None]
+                  ) -> dict[str, Any]:
+    """The episode ``cfg`` again with a recording: what it cost against ``plain``'s metrics."""
+    import dataclasses
+    import tempfile
+
+    from explorer.evaluation.episodes import run_episode
+
+    with tempfile.TemporaryDirectory() as tmp:
+        say(f"running it again with a Rerun recording ({cfg.budget:.0f} s)")
+        m = run_episode(dataclasses.replace(cfg, record=f"{tmp}/episode.rrd")).metrics
+        size = Path(f"{tmp}/episode.rrd").stat().st_size
+    rtf, rtf0 = m["real_time_factor"], plain["real_time_factor"]
+    return {
+        "real_time_factor_recorded": rtf,
+        "record_cost": 1.0 - rtf / rtf0,
+        "record_loop_time_s": m["record_loop_time_s"],
+        "record_wall_time_s": m["record_wall_time_s"],
+        "record_loop_fraction": m["record_loop_time_s"] / m["loop_wall_time_s"],
+        "record_bytes": size,
     }
 
 

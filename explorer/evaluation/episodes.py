@@ -24,6 +24,7 @@ from explorer.evaluation.metrics import SOLID_METRICS, map_metrics
 from explorer.evaluation.solids import Solid, placed_solid, world_mesh
 from explorer.io.figures import plot_map
 from explorer.io.map_io import atomic_write, save_map
+from explorer.io.recording import TRAJECTORY_FILE, save_trajectory
 from explorer.map.voxel_map import State, VoxelMap
 from explorer.runtime.config import EpisodeConfig
 from explorer.runtime.episode import EpisodeRuntime, drive
@@ -113,13 +114,34 @@ def run_episode(
     wall0 = time.perf_counter()
     if strategy is None:
         strategy = make_strategy(cfg.strategy, **dict(cfg.strategy_options))
+    recorder = None
     with EpisodeRuntime(cfg) as rt:
-        loop = drive(rt, strategy, cfg.budget, progress, record)
-        placed = rt.world.objects[0]
-        metrics = ground_truth_metrics(rt)
+        if cfg.record is not None:
+            from explorer.io.recording import EpisodeRecorder
+
+            recorder = EpisodeRecorder(cfg.record, rt)
+        try:
+            loop = drive(rt, strategy, cfg.budget, progress, record, recorder)
+            placed = rt.world.objects[0]
+            metrics = ground_truth_metrics(rt)
+        except BaseException:
+            if recorder is not None:
+                recorder.abort()
+            raise
         vmap, sweeper, margin, tip_margin = rt.map, rt.sweeper, rt.margin, rt.tip_margin
         lo, hi = rt.target_lo, rt.target_hi
         prior = rt.prior.to_json()
+    if recorder is not None:
+        solid = placed_solid(dict(placed.placement))  # ground truth: for the eye only
+        truth = None
+        if solid is not None:
+            mesh = world_mesh(solid)
+            truth = (np.asarray(mesh.vertices), np.asarray(mesh.faces))
+        recorder.finish(truth)
+        st = recorder.stats
+        metrics["record_wall_time_s"] = st["open_s"] + st["loop_s"] + st["finish_s"]
+        metrics["record_loop_time_s"] = st["loop_s"]
+        metrics["record_final_fixes"] = int(st["final_fixes"])
     planning = strategy.planning_times
     metrics.update(
         {
@@ -194,9 +216,15 @@ def write_episode(result: EpisodeResult, out: Path) -> dict[str, Path]:
 
 
 def write_outputs(result: EpisodeResult, out: Path, figure: bool = True) -> dict[str, Path]:
-    """Write ``map.npz``, ``map.png`` (unless not ``figure``), ``object.obj``, ``episode.json``."""
+    """Write ``map.npz``, ``map.png`` (unless not ``figure``), ``object.obj``, ``episode.json``.
+
+    And ``trajectory.npz`` when the episode kept its per-tick trace (``run_episode``'s
+    ``record``; ``explorer run`` does), which ``explorer replay`` reads.
+    """
     out.mkdir(parents=True, exist_ok=True)
     files = {"map": save_map(out / "map.npz", result.map, result.sweeper.sets)}
+    if result.trace is not None:
+        files["trajectory"] = save_trajectory(out / TRAJECTORY_FILE, result.trace)
     if figure:
         files["figure"] = plot_map(
             result.map, result.sweeper.sets, out / "map.png", title=_title(result)

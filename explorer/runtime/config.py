@@ -185,6 +185,8 @@ class EpisodeConfig:
         object_skin: how far [m] the simulated object's collision surface lies
             outside its true solid (:data:`sim.world_options.OBJECT_SKIN`: it takes the
             solver's sinking, and moves contacts that far out).
+        record: a ``.rrd`` file to write a Rerun recording of the episode to
+            (:mod:`explorer.io.recording`; needs the ``viz`` extra), or None.
     """
 
     object: Mapping[str, Any] = field(
@@ -208,8 +210,12 @@ class EpisodeConfig:
     stall_lag: float | None = 0.003
     friction_cone: float | None = 1.0
     object_skin: float = OBJECT_SKIN
+    record: str | None = None
 
     def __post_init__(self) -> None:
+        if self.record is not None and not (
+                isinstance(self.record, str) and self.record.endswith(".rrd")):
+            raise InvalidInputError(f"record must be a .rrd file name or None, got {self.record!r}")
         skin = self.object_skin
         if not (isinstance(skin, int | float) and math.isfinite(skin) and 0 <= skin <= 0.005):
             raise InvalidInputError(f"object_skin must be a length in [0, 5 mm] [m], got {skin!r}")

@@ -283,10 +283,13 @@ def drive(
     budget: float,
     progress: Callable[[float], None] | None = None,
     record: bool = False,
+    observer: Callable[[Tick, EpisodeRuntime], None] | None = None,
 ) -> LoopResult:
     """Run ``strategy`` in ``rt``'s closed loop for ``budget`` [s] or until it is done.
 
-    ``progress`` gets the simulated time [s] now and then.
+    ``progress`` gets the simulated time [s] now and then; ``observer`` (a recorder,
+    say: :class:`explorer.io.recording.EpisodeRecorder`) gets every tick after the
+    sweeper's update, with the runtime, and must not change either.
     """
     strategy.reset(rt.context, rt.first)
     command = None
@@ -296,6 +299,8 @@ def drive(
     loop0 = time.perf_counter()
     for step in range(n_steps):
         tick = rt.tick(command)
+        if observer is not None:
+            observer(tick, rt)
         decision = strategy.next_command(tick, rt.sweeper)
         if decision is DONE:
             break

@@ -321,7 +321,7 @@ def test_a_good_run_into_an_existing_folder_keeps_others_files(tmp_path):
     assert r.returncode == 0, r.stderr
     assert r.stderr == ""  # no banner, no warning
     assert sorted(p.name for p in out.iterdir()) == [
-        "episode.json", "map.npz", "map.png", "notes.txt", "object.obj"]
+        "episode.json", "map.npz", "map.png", "notes.txt", "object.obj", "trajectory.npz"]
     assert snapshot(tmp_path)["o/notes.txt"] == before["o/notes.txt"]
 
 

@@ -130,4 +130,4 @@ def test_sigkill_leaves_a_temporary_that_the_next_run_removes(tmp_path):
     assert r.returncode == 0, r.stderr
     assert _temporaries(out) == []
     assert sorted(p.name for p in out.iterdir()) == [
-        "episode.json", "map.npz", "map.png", "object.obj"]
+        "episode.json", "map.npz", "map.png", "object.obj", "trajectory.npz"]

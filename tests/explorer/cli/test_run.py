@@ -18,15 +18,16 @@ from explorer.runtime.config import parse_object
 FAST = ["--strategy", "random", "--budget", "2", "--quiet"]
 
 
-def test_run_writes_the_four_files_and_same_seed_gives_same_bytes(tmp_path, capsys):
+def test_run_writes_its_five_files_and_same_seed_gives_same_bytes(tmp_path, capsys):
     a, b = tmp_path / "a", tmp_path / "b"
     assert cli.main(["run", *FAST, "--seed", "3", "--noise", "paper", "--out", str(a)]) == 0
     out = capsys.readouterr().out
     assert "soundness_violations" in out and str(a) in out
     assert cli.main(["run", *FAST, "--seed", "3", "--noise", "paper", "--out", str(b)]) == 0
     assert sorted(p.name for p in a.iterdir()) == [
-        "episode.json", "map.npz", "map.png", "object.obj"]
+        "episode.json", "map.npz", "map.png", "object.obj", "trajectory.npz"]
     assert (a / "map.npz").read_bytes() == (b / "map.npz").read_bytes()
+    assert (a / "trajectory.npz").read_bytes() == (b / "trajectory.npz").read_bytes()
     ep = json.loads((a / "episode.json").read_text())
     m = ep["metrics"]
     for key in (
