@@ -13,7 +13,8 @@ NOTEBOOKS = sorted((Path(__file__).parents[1] / "notebooks").glob("*.ipynb"))
 # (explorer.evaluation.episodes.write_outputs)
 _EPISODE = ("episode.json", "map.npz", "map.png", "object.obj")
 WRITES = {
-    "01_quickstart": [f"runs/quickstart/{f}" for f in _EPISODE],
+    "01_quickstart": [f"runs/quickstart/{f}"
+                      for f in (*_EPISODE, "trajectory.npz", "episode.rrd")],
     "02_custom_cost": [],
     "03_free_space_and_grasps": [
         f"runs/grasping/{f}"

@@ -199,7 +199,8 @@ def bench_episode(
     the loop's wall time; ``planning_time_p50_s`` is their median. With ``record``, the
     same episode runs again with a Rerun recording (into a temporary folder), and the
     figures say what recording cost: its real-time factor, the recorder's own time in the
-    loop and in all, and the loss of real-time factor (``record_cost``, a fraction).
+    loop and in all, and the loss of real-time factor (``record_cost``, a fraction, from
+    the medians of three interleaved runs of each).
     """
     from explorer.evaluation.episodes import run_episode
     from explorer.runtime.config import EpisodeConfig
@@ -227,25 +228,39 @@ def bench_episode(
     } | (_bench_record(cfg, m, say) if record else {})
 
 
-def _bench_record(cfg: Any, plain: dict[str, Any], say: Callable[[str], None]
-                  ) -> dict[str, Any]:
-    """The episode ``cfg`` again with a recording: what it cost against ``plain``'s metrics."""
+def _bench_record(cfg: Any, plain: dict[str, Any], say: Callable[[str], None],
+                  repeats: int = 3) -> dict[str, Any]:
+    """``cfg`` again, with a recording and without, alternately: what recording cost.
+
+    The machine's speed drifts between runs by more than recording costs, so each mode
+    runs ``repeats`` times, interleaved (``plain`` is the first run without), and the
+    medians are compared.
+    """
     import dataclasses
     import tempfile
 
     from explorer.evaluation.episodes import run_episode
 
+    rtf_plain, rtf_rec, loop_frac, rec_wall, size = [plain["real_time_factor"]], [], [], [], 0
     with tempfile.TemporaryDirectory() as tmp:
-        say(f"running it again with a Rerun recording ({cfg.budget:.0f} s)")
-        m = run_episode(dataclasses.replace(cfg, record=f"{tmp}/episode.rrd")).metrics
-        size = Path(f"{tmp}/episode.rrd").stat().st_size
-    rtf, rtf0 = m["real_time_factor"], plain["real_time_factor"]
+        for k in range(repeats):
+            say(f"with a Rerun recording ({k + 1} of {repeats})")
+            m = run_episode(dataclasses.replace(cfg, record=f"{tmp}/episode.rrd")).metrics
+            rtf_rec.append(m["real_time_factor"])
+            loop_frac.append(m["record_loop_time_s"] / m["loop_wall_time_s"])
+            rec_wall.append(m["record_wall_time_s"])
+            size = Path(f"{tmp}/episode.rrd").stat().st_size
+            if k + 1 < repeats:
+                say(f"without ({k + 2} of {repeats})")
+                rtf_plain.append(run_episode(cfg).metrics["real_time_factor"])
+    plain_rtf, rec_rtf = float(np.median(rtf_plain)), float(np.median(rtf_rec))
     return {
-        "real_time_factor_recorded": rtf,
-        "record_cost": 1.0 - rtf / rtf0,
-        "record_loop_time_s": m["record_loop_time_s"],
-        "record_wall_time_s": m["record_wall_time_s"],
-        "record_loop_fraction": m["record_loop_time_s"] / m["loop_wall_time_s"],
+        "repeats": repeats,
+        "real_time_factor_plain_median": plain_rtf,
+        "real_time_factor_recorded_median": rec_rtf,
+        "record_cost": 1.0 - rec_rtf / plain_rtf,
+        "record_loop_fraction": float(np.median(loop_frac)),
+        "record_wall_time_s": float(np.median(rec_wall)),
         "record_bytes": size,
     }
 

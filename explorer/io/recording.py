@@ -8,8 +8,8 @@ Everything is on the ``sim_time`` timeline (simulated seconds):
   it, ``<link>/<n>``, the rigid bodies the planners check (spheres and cylinders,
   :meth:`robots.kinematics.FingerArmKinematics.rigid_bodies`) as static shapes, and
   ``world/robot/finger_distal``, the deflected distal link's box;
-- ``plots/deflection_deg`` (magnitude), ``plots/deflection_x_deg``,
-  ``plots/deflection_y_deg`` and ``plots/in_contact`` (the detector's flag), every tick;
+- ``plots/deflection_deg`` (three series: the deflection's magnitude and its two axes'
+  angles, as measured) and ``plots/in_contact`` (the detector's flag), every tick;
 - the map's voxels and the contact sets as they change (:mod:`explorer.io.rerun_map`);
 - ``ground_truth/object``: the true object as a mesh, an entity of its own to switch off
   (ground truth, for the eye only: the agent never read it).
@@ -55,7 +55,7 @@ if TYPE_CHECKING:
 RATE_HZ = 10.0
 #: Simulated time [s] between sends of the buffered motion (poses, deflection, flag), so
 #: that the file stays in time order and a viewer streaming it sees the motion as it goes.
-SEND_EVERY = 1.0
+SEND_EVERY = 5.0
 #: Application id of the recordings.
 APPLICATION_ID = "space-sweeping-explorer"
 #: The trajectory file an episode folder holds for :func:`replay`.
@@ -94,6 +94,9 @@ def _open(path: Path, recording_id: str, target_lo: NDArray[np.float64],
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
     rec.save(str(partial), default_blueprint=_blueprint(target_lo, target_hi))
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    rec.log("plots/deflection_deg", rr.SeriesLines(
+        names=["magnitude", "x axis", "y axis"], colors=[0x202020FF, 0xD03030FF, 0x3060D0FF]),
+        static=True)
     return rec, partial
 
 
@@ -111,8 +114,7 @@ def _blueprint(lo: NDArray[np.float64], hi: NDArray[np.float64]) -> Any:
         rrb.Spatial3DView(name="episode", origin="/", eye_controls=rrb.EyeControls3D(
             position=eye.tolist(), look_target=centre.tolist(), eye_up=[0.0, 0.0, 1.0])),
         rrb.Vertical(
-            rrb.TimeSeriesView(name="deflection [deg]", origin="/plots", contents=[
-                "/plots/deflection_deg", "/plots/deflection_x_deg", "/plots/deflection_y_deg"]),
+            rrb.TimeSeriesView(name="deflection [deg]", origin="/plots/deflection_deg"),
             rrb.TimeSeriesView(name="in contact", origin="/plots/in_contact"),
             rrb.TextDocumentView(name="ground truth", origin="/ground_truth"),
             row_shares=[3, 2, 1]),
@@ -227,11 +229,11 @@ def log_motion(rec: Any, kin: FingerArmKinematics, trace: Mapping[str, NDArray[n
     fa = np.asarray(trace["finger_angles"], dtype=np.float64)
     deg = np.degrees(fa)
     time_col = [rr.TimeColumn("sim_time", duration=t)]
-    for name, values in (("deflection_deg", np.linalg.norm(deg, axis=1)),
-                         ("deflection_x_deg", deg[:, 0]), ("deflection_y_deg", deg[:, 1]),
-                         ("in_contact", np.asarray(trace["in_contact"], dtype=np.float64))):
-        rec.send_columns(f"plots/{name}", indexes=time_col,
-                         columns=rr.Scalars.columns(scalars=values))
+    series = np.column_stack([np.linalg.norm(deg, axis=1), deg])
+    rec.send_columns("plots/deflection_deg", indexes=time_col,
+                     columns=rr.Scalars.columns(scalars=series))
+    rec.send_columns("plots/in_contact", indexes=time_col, columns=rr.Scalars.columns(
+        scalars=np.asarray(trace["in_contact"], dtype=np.float64)))
     keep = np.flatnonzero(np.diff(np.floor(t * rate + 1e-9), prepend=-1.0) > 0)
     if last and (not len(keep) or keep[-1] != len(t) - 1):
         keep = np.append(keep, len(t) - 1)

@@ -74,8 +74,7 @@ def test_a_recorded_episode_reads_back_with_its_entities_timeline_and_final_map(
                      | {f"/world/robot/{b.link}/{i:02d}" for i, b in enumerate(bodies)})
     posed = [c for c in tab.column_names if c.endswith("Transform3D:quaternion")]
     assert len(posed) == len(links) + 1  # every link posed over time, the distal one too
-    for e in ("/world/target_volume", "/world/table", "/plots/deflection_deg",
-              "/plots/deflection_x_deg", "/plots/deflection_y_deg", "/plots/in_contact",
+    for e in ("/world/target_volume", "/world/table", "/plots/deflection_deg", "/plots/in_contact",
               "/ground_truth", "/ground_truth/object"):
         assert e in ents, e
     t = _sim_times(tab)
