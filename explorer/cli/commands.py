@@ -117,7 +117,8 @@ def episode_config_of(args: argparse.Namespace) -> Any:
         from explorer.io.recording import check_record_path, require_rerun
 
         require_rerun()
-        cfg = dataclasses.replace(cfg, record=str(check_record_path(args.record)))
+        if args.record:  # a path; without one, explorer run records into its --out folder
+            cfg = dataclasses.replace(cfg, record=str(check_record_path(args.record)))
     checks.episode(cfg, shape)
     make_strategy(cfg.strategy, **cfg.strategy_options)  # fail early on a bad name or options
     return cfg
@@ -127,11 +128,18 @@ def run(args: argparse.Namespace) -> int:
     """``explorer run``: one episode, its files and a summary."""
     from explorer.cli.run import OUTPUT_FILES, default_out_dir, run_and_write
     from explorer.cli.run import summary as run_summary
+    from explorer.io.recording import RECORDING_FILE
     from explorer.io.safe_write import check_folder
 
     cfg = episode_config_of(args)
     out = Path(args.out) if args.out else default_out_dir(cfg)
-    check_folder(out, OUTPUT_FILES)
+    names: tuple[str, ...] = OUTPUT_FILES
+    if args.record == "":  # --record without a path: OUT/episode.rrd
+        names = (*OUTPUT_FILES, RECORDING_FILE)
+        check_folder(out, names)
+        out.mkdir(parents=True, exist_ok=True)
+        cfg = dataclasses.replace(cfg, record=str(out / RECORDING_FILE))
+    check_folder(out, names)
     result, files = run_and_write(cfg, out, quiet=args.quiet)
     print(run_summary(result, files))
     return 0

@@ -72,10 +72,11 @@ def _run(sub: Sub) -> None:
                    "(default 0.0001: a skin that takes the solver's sinking; 0: as it is)")
     r.add_argument("--out", default=None,
                    help="output folder (default runs/<object>-<strategy>-seed<N>)")
-    r.add_argument("--record", default=None, metavar="PATH.rrd",
+    r.add_argument("--record", nargs="?", const="", default=None, metavar="PATH.rrd",
                    help="also write a Rerun recording of the episode (the arm, the finger, its "
-                   "contacts and the map as it grows; needs the viz extra: pip install "
-                   "'space-sweeping-explorer[viz]')")
+                   "contacts and the map as it grows), to PATH.rrd or, without one, to "
+                   "episode.rrd in the --out folder; needs the viz extra: pip install "
+                   "'space-sweeping-explorer[viz]'")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=commands.run)
 

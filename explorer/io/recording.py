@@ -60,6 +60,8 @@ SEND_EVERY = 5.0
 APPLICATION_ID = "space-sweeping-explorer"
 #: The trajectory file an episode folder holds for :func:`replay`.
 TRAJECTORY_FILE = "trajectory.npz"
+#: The recording's name in an episode folder (``explorer run --record``, :func:`replay`).
+RECORDING_FILE = "episode.rrd"
 INSTALL_HINT = "pip install 'space-sweeping-explorer[viz]' (the rerun-sdk package)"
 
 
@@ -439,7 +441,7 @@ def replay(folder: str | os.PathLike[str], out: str | os.PathLike[str] | None = 
         if not (d / name).is_file():
             hint = " (explorer run writes it)" if name == TRAJECTORY_FILE else ""
             raise InvalidInputError(f"{d} has no {name}{hint}")
-    path = check_record_path(d / "episode.rrd" if out is None else out)
+    path = check_record_path(d / RECORDING_FILE if out is None else out)
     try:
         doc = json.loads((d / "episode.json").read_text())
         lo, hi = (np.asarray(doc["target_volume"][k], float) for k in ("lo", "hi"))

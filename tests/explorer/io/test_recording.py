@@ -216,3 +216,14 @@ def test_quaternions_match_pinocchio_near_every_branch():
     ref = np.array([pin.Quaternion(R).coeffs() for R in Rs])  # x y z w
     err = np.minimum(np.abs(q - ref).max(axis=1), np.abs(q + ref).max(axis=1))  # q ~ -q
     assert err.max() < 1e-12
+
+
+def test_record_without_a_path_writes_episode_rrd_into_the_out_folder(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert cli.main(["run", "--strategy", "random", "--budget", "1", "--quiet", "--record",
+                     "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == [
+        "episode.json", "episode.rrd", "map.npz", "map.png", "object.obj", "trajectory.npz"]
+    assert str(out / "episode.rrd") in capsys.readouterr().out
+    t = _sim_times(_table(out / "episode.rrd"))
+    assert t.max() == pytest.approx(1.0)
