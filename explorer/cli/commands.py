@@ -117,6 +117,7 @@ def episode_config_of(args: argparse.Namespace) -> Any:
         from explorer.io.recording import check_record_path, require_rerun
 
         require_rerun()
+        cfg = dataclasses.replace(cfg, record_rate=args.record_rate)
         if args.record:  # a path; without one, explorer run records into its --out folder
             cfg = dataclasses.replace(cfg, record=str(check_record_path(args.record)))
     checks.episode(cfg, shape)

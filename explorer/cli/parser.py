@@ -77,6 +77,9 @@ def _run(sub: Sub) -> None:
                    "contacts and the map as it grows), to PATH.rrd or, without one, to "
                    "episode.rrd in the --out folder; needs the viz extra: pip install "
                    "'space-sweeping-explorer[viz]'")
+    r.add_argument("--record-rate", type=float, default=10.0, metavar="HZ",
+                   help="how often (per simulated second) the recording logs the link poses "
+                   "and the map's changes (default 10; the deflection goes every tick)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=commands.run)
 

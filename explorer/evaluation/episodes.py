@@ -119,7 +119,7 @@ def run_episode(
         if cfg.record is not None:
             from explorer.io.recording import EpisodeRecorder
 
-            recorder = EpisodeRecorder(cfg.record, rt)
+            recorder = EpisodeRecorder(cfg.record, rt, rate=cfg.record_rate)
         try:
             loop = drive(rt, strategy, cfg.budget, progress, record, recorder)
             placed = rt.world.objects[0]

@@ -187,6 +187,8 @@ class EpisodeConfig:
             solver's sinking, and moves contacts that far out).
         record: a ``.rrd`` file to write a Rerun recording of the episode to
             (:mod:`explorer.io.recording`; needs the ``viz`` extra), or None.
+        record_rate: how often [Hz, simulated time] the recording logs the link poses
+            and the map's changes (the deflection and the contact flag go every tick).
     """
 
     object: Mapping[str, Any] = field(
@@ -211,11 +213,15 @@ class EpisodeConfig:
     friction_cone: float | None = 1.0
     object_skin: float = OBJECT_SKIN
     record: str | None = None
+    record_rate: float = 10.0
 
     def __post_init__(self) -> None:
         if self.record is not None and not (
                 isinstance(self.record, str) and self.record.endswith(".rrd")):
             raise InvalidInputError(f"record must be a .rrd file name or None, got {self.record!r}")
+        rate = self.record_rate
+        if not (isinstance(rate, int | float) and math.isfinite(rate) and 0 < rate <= 1000):
+            raise InvalidInputError(f"record_rate must be in (0, 1000] Hz, got {rate!r}")
         skin = self.object_skin
         if not (isinstance(skin, int | float) and math.isfinite(skin) and 0 <= skin <= 0.005):
             raise InvalidInputError(f"object_skin must be a length in [0, 5 mm] [m], got {skin!r}")

@@ -159,6 +159,7 @@ def test_record_needs_rerun_and_says_how_to_install_it(monkeypatch, tmp_path, ca
 @pytest.mark.parametrize("argv, words", [
     (["run", "--budget", "1", "--record", "x.txt"], "a recording is a .rrd file"),
     (["run", "--budget", "1", "--record", "/no/such/folder/x.rrd"], "does not exist"),
+    (["run", "--budget", "1", "--record", "--record-rate", "0"], "record_rate must be in"),
 ])
 def test_a_bad_record_path_exits_2_in_one_line(argv, words, capsys):
     assert cli.main(argv) == 2
