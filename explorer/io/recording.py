@@ -294,10 +294,10 @@ class EpisodeRecorder:
         log_static(self.rec, self.kin, rt.target_lo, rt.target_hi)
         grid = self.map.grid
         pad = rt.margin + rt.tip_margin + 3 * grid.resolution
-        self._links = []
-        for shape in rt.world.spec.shapes.values():
+        self._links = {}  # link -> centre and half sizes [m] of its box, padded, in its frame
+        for name, shape in rt.world.spec.shapes.items():
             lo, hi = shape.local_bounds()
-            self._links.append((0.5 * (lo + hi), 0.5 * (hi - lo) + pad))
+            self._links[name] = (0.5 * (lo + hi), 0.5 * (hi - lo) + pad)
         self._next = 0.0
         self._t = 0.0
         # the ticks since the motion was last sent: t, q_arm, finger_angles, in_contact
@@ -321,7 +321,7 @@ class EpisodeRecorder:
                 self.maps.mark(s.lo, s.hi)
         obs = tick.obs
         self._t = float(obs.t)
-        if self._t >= self._send_at:  # a whole second buffered: send it, in time order
+        if self._t >= self._send_at:  # SEND_EVERY s buffered: send them, in time order
             self._send_motion(last=False)
             self._send_at = (np.floor(self._t / SEND_EVERY) + 1.0) * SEND_EVERY
         self._rows.append((self._t, *obs.q_arm, *obs.finger_angles, float(tick.in_contact)))
@@ -344,7 +344,8 @@ class EpisodeRecorder:
         """Mark the voxels around the finger's links now (where this tick changed the map)."""
         poses = self.kin.link_poses(tick.obs.q_arm, tick.obs.finger_angles)
         grid = self.map.grid
-        for T, (c, h) in zip(poses.values(), self._links, strict=True):
+        for name, (c, h) in self._links.items():
+            T = poses[name]
             R = T[:3, :3]
             centre, half = R @ c + T[:3, 3], np.abs(R) @ h
             lo = np.floor((centre - half - grid.origin_array) / grid.resolution).astype(np.int64)
