@@ -97,7 +97,8 @@ def _open(path: Path, recording_id: str, target_lo: NDArray[np.float64],
     rec.save(str(partial), default_blueprint=_blueprint(target_lo, target_hi))
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     rec.log("plots/deflection_deg", rr.SeriesLines(
-        names=["magnitude", "x axis", "y axis"], colors=[0x202020FF, 0xD03030FF, 0x3060D0FF]),
+        names=["magnitude", "x axis", "y axis"],
+        colors=np.array([0x202020FF, 0xD03030FF, 0x3060D0FF], dtype=np.uint32)),
         static=True)
     return rec, partial
 
