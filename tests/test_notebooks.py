@@ -14,7 +14,7 @@ NOTEBOOKS = sorted((Path(__file__).parents[1] / "notebooks").glob("*.ipynb"))
 _EPISODE = ("episode.json", "map.npz", "map.png", "object.obj")
 WRITES = {
     "01_quickstart": [f"runs/quickstart/{f}"
-                      for f in (*_EPISODE, "trajectory.npz", "episode.rrd")],
+                      for f in (*_EPISODE, "trajectory.npz", "replay.rrd")],
     "02_custom_cost": [],
     "03_free_space_and_grasps": [
         f"runs/grasping/{f}"

@@ -56,7 +56,7 @@ def bench(args: argparse.Namespace) -> int:
 
         make_strategy(args.strategy)  # a bad name fails before any output
         if args.record:
-            from explorer.io.recording import require_rerun
+            from explorer.io.rerun_log import require_rerun
 
             require_rerun()
         result = bench_episode(seed=args.seed, progress=progress, strategy=args.strategy,
@@ -114,7 +114,7 @@ def episode_config_of(args: argparse.Namespace) -> Any:
         cfg = dataclasses.replace(cfg, strategy_options={**cfg.strategy_options,
                                                          **parse_options(args.option)})
     if getattr(args, "record", None) is not None:
-        from explorer.io.recording import check_record_path, require_rerun
+        from explorer.io.rerun_log import check_record_path, require_rerun
 
         require_rerun()
         cfg = dataclasses.replace(cfg, record_rate=args.record_rate)
@@ -148,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
 
 def replay(args: argparse.Namespace) -> int:
     """``explorer replay EPISODE_DIR``: the episode's Rerun recording, from its files."""
-    from explorer.io.recording import replay as write_replay
+    from explorer.io.trajectory import replay as write_replay
 
     print(f"recording: {write_replay(args.episode, args.out)}")
     return 0

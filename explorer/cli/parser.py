@@ -89,7 +89,8 @@ def _replay(sub: Sub) -> None:
                         "the fact (from its trajectory.npz, map.npz and episode.json)")
     rp.add_argument("episode", metavar="EPISODE_DIR", help="the folder explorer run wrote")
     rp.add_argument("--out", default=None, metavar="PATH.rrd",
-                    help="the recording (default EPISODE_DIR/episode.rrd)")
+                    help="the recording (default EPISODE_DIR/replay.rrd, beside any "
+                    "episode.rrd that explorer run --record wrote)")
     rp.set_defaults(func=commands.replay)
 
 

@@ -24,7 +24,7 @@ from explorer.evaluation.metrics import SOLID_METRICS, map_metrics
 from explorer.evaluation.solids import Solid, placed_solid, world_mesh
 from explorer.io.figures import plot_map
 from explorer.io.map_io import atomic_write, save_map
-from explorer.io.recording import TRAJECTORY_FILE, save_trajectory
+from explorer.io.trajectory import TRAJECTORY_FILE, save_trajectory
 from explorer.map.voxel_map import State, VoxelMap
 from explorer.runtime.config import EpisodeConfig
 from explorer.runtime.episode import EpisodeRuntime, drive

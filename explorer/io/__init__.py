@@ -15,8 +15,9 @@ if TYPE_CHECKING:
     from explorer.io.figures import plot_map
     from explorer.io.free_space import FreeSpace
     from explorer.io.map_io import load_map, map_arrays, read_map_arrays, save_map
-    from explorer.io.recording import EpisodeRecorder, replay
+    from explorer.io.recording import EpisodeRecorder
     from explorer.io.safe_write import atomic_write, check_folder, staged
+    from explorer.io.trajectory import replay
 
 __all__ = [
     "EpisodeRecorder",
@@ -42,7 +43,7 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "map_arrays": "explorer.io.map_io:map_arrays",
     "plot_map": "explorer.io.figures:plot_map",
     "read_map_arrays": "explorer.io.map_io:read_map_arrays",
-    "replay": "explorer.io.recording:replay",
+    "replay": "explorer.io.trajectory:replay",
     "save_map": "explorer.io.map_io:save_map",
     "check_folder": "explorer.io.safe_write:check_folder",
     "staged": "explorer.io.safe_write:staged",

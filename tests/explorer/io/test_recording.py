@@ -2,20 +2,15 @@
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pyarrow as pa
 import pytest
 
 from explorer import cli
 from explorer.evaluation.episodes import run_episode, write_outputs
-from explorer.exceptions import InvalidInputError
-from explorer.io import recording
 from explorer.io.map_io import load_map
-from explorer.io.recording import load_trajectory, replay, save_trajectory
-from explorer.io.rerun_map import CHUNK, MapLogger
-from explorer.map.voxel_map import Grid, State, VoxelMap
+from explorer.io.trajectory import load_trajectory
+from explorer.map.voxel_map import State
 from explorer.runtime.config import EpisodeConfig
 from robots.kinematics import FingerArmKinematics
 
@@ -104,7 +99,7 @@ def test_replay_writes_the_recording_from_the_episode_files(recorded):
     trace = load_trajectory(folder / "trajectory.npz")
     assert len(trace["t"]) == round(BUDGET * 240)
     assert cli.main(["replay", str(folder)]) == 0
-    tab = _table(folder / "episode.rrd")
+    tab = _table(folder / "replay.rrd")
     vmap, _ = load_map(folder / "map.npz")
     counts = vmap.counts()
     assert _final_sizes(tab, "/world/map/contact/", ":centers") == counts[State.CONTACT]
@@ -116,38 +111,11 @@ def test_replay_writes_the_recording_from_the_episode_files(recorded):
     assert len([e for e in ents if e.startswith("/world/sets/")]) == len(result.sweeper.sets)
 
 
-def test_the_map_logger_logs_only_the_chunks_that_changed_and_finds_what_was_not_marked(
-        tmp_path):
-    grid = Grid((0.0, 0.0, 0.0), 0.001, (3 * CHUNK, 3 * CHUNK, 2 * CHUNK))
-    vmap = VoxelMap(grid)
-    rec = rr.RecordingStream("test", recording_id="logger")
-    rec.save(str(tmp_path / "m.rrd"))
-    log = MapLogger(rec, grid)
-    rng = np.random.default_rng(0)
-    for step in range(6):
-        rec.set_time("sim_time", duration=float(step))
-        ijk = rng.integers(0, CHUNK, (20, 3)) + np.array([CHUNK, CHUNK, 0])  # chunk (1, 1, 0)
-        vmap.set_states(ijk, rng.choice([State.EMPTY, State.POSSIBLE_CONTACT, State.CONTACT],
-                                        len(ijk)).astype(np.uint8))
-        log.mark(ijk.min(axis=0) - CHUNK, ijk.max(axis=0) + CHUNK)  # 27 chunks marked
-        before = log.chunks_logged
-        assert log.log_dirty(vmap) == 1 and log.chunks_logged == before + 1
-        assert log.log_dirty(vmap) == 0  # nothing marked, nothing logged
-    counts = vmap.counts()
-    for state in (State.EMPTY, State.POSSIBLE_CONTACT, State.CONTACT):
-        assert log.logged_counts[state] == counts[state]
-    assert log.log_all(vmap) == 0  # the marks covered every change
-    vmap.set_states(np.array([[2 * CHUNK + 1, 0, 0]]), np.array([State.CONTACT], np.uint8))
-    assert log.log_all(vmap) == 1  # an unmarked change is found and logged
-    rec.flush()
-    rec.disconnect()
-    tab = _table(tmp_path / "m.rrd")
-    assert _final_sizes(tab, "/world/map/contact/", ":centers") == vmap.counts()[State.CONTACT]
-
-
 def test_record_needs_rerun_and_says_how_to_install_it(monkeypatch, tmp_path, capsys):
-    real = recording.importlib.util.find_spec
-    monkeypatch.setattr(recording.importlib.util, "find_spec",
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
                         lambda name, *a: None if name == "rerun" else real(name, *a))
     code = cli.main(["run", "--budget", "1", "--quiet", "--out", str(tmp_path / "o"),
                      "--record", str(tmp_path / "e.rrd")])
@@ -167,28 +135,6 @@ def test_a_bad_record_path_exits_2_in_one_line(argv, words, capsys):
     assert len(err.splitlines()) == 1 and words in err
 
 
-def test_replay_of_a_folder_without_a_trajectory_exits_2_in_one_line(tmp_path, capsys):
-    (tmp_path / "episode.json").write_text(json.dumps({"target_volume": {}}))
-    (tmp_path / "map.npz").write_bytes(b"")
-    assert cli.main(["replay", str(tmp_path)]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "trajectory.npz" in err
-    assert not (tmp_path / "episode.rrd").exists()
-
-
-def test_a_trajectory_round_trips_and_a_bad_one_is_refused(tmp_path):
-    n = 5
-    trace = {"t": np.arange(n) / 240.0, "q_arm": np.ones((n, 7)),
-             "finger_angles": np.zeros((n, 2)), "in_contact": np.array([0, 1, 1, 0, 0.0])}
-    p = save_trajectory(tmp_path / "trajectory.npz", trace)
-    back = load_trajectory(p)
-    for k, v in trace.items():
-        np.testing.assert_array_equal(back[k], v)
-    np.savez(tmp_path / "bad.npz", t=np.zeros(3))
-    with pytest.raises(InvalidInputError, match="trajectory"):
-        load_trajectory(tmp_path / "bad.npz")
-
-
 def test_an_aborted_recording_leaves_nothing(tmp_path):
     from explorer.io.recording import EpisodeRecorder
     from explorer.runtime.episode import EpisodeRuntime
@@ -198,25 +144,6 @@ def test_an_aborted_recording_leaves_nothing(tmp_path):
         rec = EpisodeRecorder(path, rt)
         rec.abort()
     assert not list(tmp_path.iterdir())
-
-
-def test_replay_refuses_a_folder_that_is_not_an_episode(tmp_path):
-    with pytest.raises(InvalidInputError, match=r"episode\.json"):
-        replay(tmp_path)
-
-
-def test_quaternions_match_pinocchio_near_every_branch():
-    import pinocchio as pin
-
-    from explorer.io.recording import quaternions_xyzw
-
-    rng = np.random.default_rng(1)
-    # small, large and near-pi rotations: each branch of Shepperd's method
-    Rs = np.array([pin.exp3(rng.normal(size=3) * s) for s in (1e-4, 1.0, 3.1, 3.14159) * 25])
-    q = quaternions_xyzw(Rs)
-    ref = np.array([pin.Quaternion(R).coeffs() for R in Rs])  # x y z w
-    err = np.minimum(np.abs(q - ref).max(axis=1), np.abs(q + ref).max(axis=1))  # q ~ -q
-    assert err.max() < 1e-12
 
 
 def test_record_without_a_path_writes_episode_rrd_into_the_out_folder(tmp_path, capsys):
