@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from explorer.exceptions import InvalidInputError, TargetVolumeError
-from explorer.io.map_io import STATUS_CODES, load_map
+from explorer.io.map_io import load_map, sets_from_arrays
 from explorer.io.safe_write import atomic_write, check_destination, check_folder
 from explorer.map.voxel_map import State, VoxelMap
 from explorer.sweeping.contact_sets import ContactSet, SetStatus
@@ -171,24 +171,6 @@ def _ply_points(points: NDArray, normals: NDArray) -> bytes:
     return (header + body).encode()
 
 
-def _sets_from_arrays(vmap: VoxelMap, arrays: dict[str, NDArray]) -> list[ContactSet]:
-    """Localized sets (voxels and normals) from the extra keys of a map file."""
-    if "set_status" not in arrays:
-        return []
-    codes = {v: k for k, v in STATUS_CODES.items()}
-    out = []
-    offsets = arrays["set_offsets"]
-    for i, code in enumerate(arrays["set_status"].tolist()):
-        status = codes.get(int(code))
-        if status is not SetStatus.LOCALIZED:
-            continue
-        voxels = arrays["set_voxels"][offsets[i] : offsets[i + 1]]
-        s = ContactSet(i, 0.0, "", np.eye(4), voxels, len(voxels), status)
-        s.normal = arrays["set_normals"][i]
-        out.append(s)
-    return out
-
-
 def export_map(map_path: str | Path, fmt: str, out: str | Path | None = None) -> Path:
     """Export the ``map.npz`` at ``map_path`` in format ``fmt``; returns the file written.
 
@@ -215,7 +197,7 @@ def export_map(map_path: str | Path, fmt: str, out: str | Path | None = None) ->
         payload = data.encode() if isinstance(data, str) else data
         writer = lambda f: f.write(payload)  # noqa: E731
     else:
-        pts, normals = contact_points(vmap, _sets_from_arrays(vmap, arrays))
+        pts, normals = contact_points(vmap, sets_from_arrays(arrays, SetStatus.LOCALIZED))
         payload = _ply_points(pts, normals)
         writer = lambda f: f.write(payload)  # noqa: E731
     atomic_write(dest, writer)

@@ -223,3 +223,26 @@ def load_map(path: str | Path) -> tuple[VoxelMap, dict[str, NDArray]]:
         vmap.set_states(ijk + offset, states[ijk[:, 0], ijk[:, 1], ijk[:, 2]])
         vmap.compact()
     return vmap, a
+
+
+def sets_from_arrays(arrays: dict[str, NDArray], only: SetStatus | None = None
+                     ) -> list[ContactSet]:
+    """The contact sets stored in a map file's ``set_*`` arrays (voxels, status, normal).
+
+    ``only``: keep the sets of that status. Their voxels are linear keys of the target
+    grid (:func:`load_map`'s). A file without sets gives none.
+    """
+    if "set_status" not in arrays:
+        return []
+    codes = {v: k for k, v in STATUS_CODES.items()}
+    out = []
+    offsets = arrays["set_offsets"]
+    for i, code in enumerate(arrays["set_status"].tolist()):
+        status = codes.get(int(code))
+        if status is None or (only is not None and status is not only):
+            continue
+        voxels = arrays["set_voxels"][offsets[i] : offsets[i + 1]]
+        s = ContactSet(i, 0.0, "", np.eye(4), voxels, len(voxels), status)
+        s.normal = arrays["set_normals"][i]
+        out.append(s)
+    return out

@@ -28,7 +28,6 @@ from explorer.io.rerun_log import (
     require_rerun,
 )
 from explorer.io.rerun_map import MapLogger
-from explorer.map.voxel_map import VoxelMap
 from robots.kinematics import FingerArmKinematics
 
 #: The trajectory file an episode folder holds for :func:`replay`.
@@ -88,7 +87,7 @@ def replay(folder: str | os.PathLike[str], out: str | os.PathLike[str] | None = 
     Raises:
         InvalidInputError: a file is missing or unreadable, or rerun-sdk is not installed.
     """
-    from explorer.io.map_io import load_map
+    from explorer.io.map_io import load_map, sets_from_arrays
 
     require_rerun()
     d = Path(folder)
@@ -109,8 +108,9 @@ def replay(folder: str | os.PathLike[str], out: str | os.PathLike[str] | None = 
     try:
         log_static(rec, kin, lo, hi)
         rec.set_time("sim_time", duration=float(trace["t"][-1]) if len(trace["t"]) else 0.0)
-        MapLogger(rec, vmap.grid).log_all(vmap)
-        _log_saved_sets(rec, vmap, arrays)
+        maps = MapLogger(rec, vmap.grid)
+        maps.log_all(vmap)
+        maps.log_sets(sets_from_arrays(arrays))
         log_motion(rec, kin, trace)
         mesh = doc.get("object_mesh")
         if mesh and (d / mesh).is_file():
@@ -122,23 +122,3 @@ def replay(folder: str | os.PathLike[str], out: str | os.PathLike[str] | None = 
     except BaseException:
         discard_stream(rec, partial)
         raise
-
-
-def _log_saved_sets(rec: Any, vmap: VoxelMap, a: Mapping[str, NDArray[Any]]) -> None:
-    """The contact sets of a ``map.npz`` (its ``set_*`` arrays), coloured by status."""
-    import rerun as rr
-
-    from explorer.io.map_io import STATUS_CODES
-    from explorer.io.rerun_map import SET_COLORS
-
-    if "set_offsets" not in a:
-        return
-    by_code = {code: status for status, code in STATUS_CODES.items()}
-    g = vmap.grid
-    shift = np.round((a["target_origin"] - g.origin_array) / g.resolution).astype(np.int64)
-    off, keys, status = a["set_offsets"], a["set_voxels"], a["set_status"]
-    for i in range(len(status)):
-        ijk = np.stack(np.unravel_index(keys[off[i]:off[i + 1]], tuple(a["target_shape"])),
-                       axis=1) + shift
-        rec.log(f"world/sets/{i}", rr.Points3D(g.centers(ijk), radii=0.25 * g.resolution,
-                                               colors=SET_COLORS[by_code[int(status[i])]]))

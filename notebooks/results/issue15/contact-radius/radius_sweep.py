@@ -19,24 +19,22 @@ import numpy as np
 
 from explorer.evaluation.metrics import map_metrics
 from explorer.evaluation.solids import placed_solid
-from explorer.io.map_io import load_map
+from explorer.io.map_io import load_map, sets_from_arrays
 from explorer.map.voxel_map import State
 from explorer.sweeping.contact_sets import eccentricities
 
 
 def main(folder: str, radii: list[float]) -> None:
+    """Print the table: the map re-read under each radius."""
     d = Path(folder)
     vmap, a = load_map(d / "map.npz")
     obj = placed_solid(json.loads((d / "episode.json").read_text())["object"])
     if obj is None:
         raise SystemExit("the episode's object has no solid here (a URDF)")
     g = vmap.grid
-    shift = np.round((a["target_origin"] - g.origin_array) / g.resolution).astype(np.int64)
     sets = []
-    off, keys = a["set_offsets"], a["set_voxels"]
-    for i in range(len(a["set_status"])):
-        ijk = np.stack(np.unravel_index(keys[off[i]:off[i + 1]], tuple(a["target_shape"])),
-                       axis=1) + shift
+    for s in sets_from_arrays(a):
+        ijk = g.unlinear(np.asarray(s.voxels))
         sets.append((ijk, eccentricities(g.centers(ijk))))
     base = vmap.dense().copy()
     base[base == State.CONTACT] = State.POSSIBLE_CONTACT

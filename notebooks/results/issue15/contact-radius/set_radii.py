@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from explorer.io.map_io import load_map
+from explorer.io.map_io import load_map, sets_from_arrays
 from explorer.sweeping.contact_sets import eccentricities
 
 
@@ -26,14 +26,11 @@ def main(folders: list[str]) -> None:
     for folder in folders:
         vmap, a = load_map(Path(folder) / "map.npz")
         g = vmap.grid
-        shift = np.round((a["target_origin"] - g.origin_array) / g.resolution).astype(np.int64)
-        off, keys = a["set_offsets"], a["set_voxels"]
         r, n = [], []
-        for i in range(len(a["set_status"])):
-            ijk = np.stack(np.unravel_index(keys[off[i]:off[i + 1]], tuple(a["target_shape"])),
-                           axis=1) + shift
-            r.append(float(eccentricities(g.centers(ijk)).min()) / g.resolution)
-            n.append(len(ijk))
+        for s in sets_from_arrays(a):
+            r.append(float(eccentricities(g.centers(g.unlinear(np.asarray(s.voxels)))).min())
+                     / g.resolution)
+            n.append(s.size)
         ra = np.array(r)
         print(f"| {Path(folder).name} | {len(ra)} | {ra.min():.2f} / {np.percentile(ra, 10):.2f} / "
               f"{np.median(ra):.2f} | {int(np.median(n))} | {(ra <= 2).sum()} | {(ra <= 3).sum()} "
