@@ -134,13 +134,11 @@ def run(args: argparse.Namespace) -> int:
 
     cfg = episode_config_of(args)
     out = Path(args.out) if args.out else default_out_dir(cfg)
-    names: tuple[str, ...] = OUTPUT_FILES
-    if args.record == "":  # --record without a path: OUT/episode.rrd
-        names = (*OUTPUT_FILES, RECORDING_FILE)
-        check_folder(out, names)
-        out.mkdir(parents=True, exist_ok=True)
+    into_out = args.record == ""  # --record without a path: OUT/episode.rrd
+    check_folder(out, (*OUTPUT_FILES, RECORDING_FILE) if into_out else OUTPUT_FILES)
+    if into_out:
+        out.mkdir(parents=True, exist_ok=True)  # the recorder writes there from the start
         cfg = dataclasses.replace(cfg, record=str(out / RECORDING_FILE))
-    check_folder(out, names)
     result, files = run_and_write(cfg, out, quiet=args.quiet)
     print(run_summary(result, files))
     return 0

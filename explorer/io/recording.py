@@ -32,6 +32,8 @@ from explorer.io.rerun_log import (
     require_rerun,
 )
 from explorer.io.rerun_map import MapLogger
+from explorer.map.link_voxels import LinkVoxelizer
+from explorer.map.voxel_map import candidate_box
 
 if TYPE_CHECKING:
     from explorer.runtime.episode import EpisodeRuntime
@@ -67,12 +69,11 @@ class EpisodeRecorder:
                                         rt.target_lo, rt.target_hi)
         self.maps = MapLogger(self.rec, self.map.grid)
         log_static(self.rec, self.kin, rt.target_lo, rt.target_hi)
-        grid = self.map.grid
-        pad = rt.margin + rt.tip_margin + 3 * grid.resolution
-        self._links = {}  # link -> centre and half sizes [m] of its box, padded, in its frame
-        for name, shape in rt.world.spec.shapes.items():
-            lo, hi = shape.local_bounds()
-            self._links[name] = (0.5 * (lo + hi), 0.5 * (hi - lo) + pad)
+        res = self.map.grid.resolution
+        # how far past a link's bounds this tick's sweep can have changed a voxel
+        self._pad = rt.margin + rt.tip_margin + 2 * res
+        self._links = {name: LinkVoxelizer(shape, res, 0.0)
+                       for name, shape in rt.world.spec.shapes.items()}
         self._next = 0.0
         self._t = 0.0
         # the ticks since the motion was last sent: t, q_arm, finger_angles, in_contact
@@ -118,14 +119,8 @@ class EpisodeRecorder:
     def _mark_links(self, tick: Tick) -> None:
         """Mark the voxels around the finger's links now (where this tick changed the map)."""
         poses = self.kin.link_poses(tick.obs.q_arm, tick.obs.finger_angles)
-        grid = self.map.grid
-        for name, (c, h) in self._links.items():
-            T = poses[name]
-            R = T[:3, :3]
-            centre, half = R @ c + T[:3, 3], np.abs(R) @ h
-            lo = np.floor((centre - half - grid.origin_array) / grid.resolution).astype(np.int64)
-            hi = np.ceil((centre + half - grid.origin_array) / grid.resolution).astype(np.int64)
-            self.maps.mark(lo, hi + 1)
+        for name, link in self._links.items():
+            self.maps.mark(*candidate_box(self.map.grid, link, poses[name], self._pad))
 
     def _frame(self) -> None:
         self.rec.set_time("sim_time", duration=self._t)

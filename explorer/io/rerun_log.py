@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from explorer.exceptions import InvalidInputError
+from explorer.io.safe_write import check_destination, temp_name
 from robots.finger import FingerSpec
 from robots.kinematics import FingerArmKinematics
 from robots.shapes import Box, Cylinder, Shape, Sphere
@@ -58,8 +59,7 @@ def check_record_path(path: str | os.PathLike[str]) -> Path:
     p = Path(path)
     if p.suffix != ".rrd":
         raise InvalidInputError(f"a recording is a .rrd file, got {str(p)!r}")
-    if p.is_dir():
-        raise InvalidInputError(f"{p} is a folder, not a .rrd file")
+    check_destination(p)  # absent or a regular file: not a folder, symlink or device
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise InvalidInputError(f"the folder of {p} does not exist")
@@ -76,7 +76,7 @@ def open_stream(path: Path, recording_id: str, target_lo: NDArray[np.float64],
     """
     import rerun as rr
 
-    partial = path.with_name(f".{path.name}.partial")
+    partial = temp_name(path.parent, path.name)  # a killed run's is removed by the next
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id)
     rec.save(str(partial), default_blueprint=_blueprint(target_lo, target_hi))
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)

@@ -60,7 +60,6 @@ class MapLogger:
         self.rec = rec
         self.grid = grid
         self._shape = np.asarray(grid.shape, dtype=np.int64)
-        self._n_chunks = -(-self._shape // CHUNK)
         self._logged: dict[tuple[int, int, int], NDArray[np.uint8]] = {}
         self._dirty_lo: NDArray[np.int64] | None = None
         self._dirty_hi = np.zeros(3, np.int64)

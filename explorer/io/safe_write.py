@@ -105,7 +105,8 @@ def check_folder(path: str | Path, files: tuple[str, ...] = ()) -> Path:
     return p
 
 
-def _temp_name(folder: Path, name: str) -> Path:
+def temp_name(folder: Path, name: str) -> Path:
+    """A temporary's name for ``name`` in ``folder`` (removed by the next run if left)."""
     return folder / f".{name}.explorer-{os.getpid()}-{secrets.token_hex(4)}.tmp"
 
 
@@ -140,7 +141,7 @@ def atomic_write(path: str | Path, write: Callable[[IO[bytes]], Any]) -> None:
     try:
         _mkdirs(path.parent, stage)
         for _ in range(100):
-            tmp = _temp_name(path.parent, path.name)  # named before it exists (see except)
+            tmp = temp_name(path.parent, path.name)  # named before it exists (see except)
             try:
                 fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600)
                 break

@@ -89,7 +89,7 @@ def test_a_recorded_episode_reads_back_with_its_entities_timeline_and_final_map(
     for c in map_cols:
         logged |= tab.column(c).is_valid().to_numpy(zero_copy_only=False)
     assert len(np.unique(t[logged])) > 10
-    assert not list(d.glob(".*.partial"))
+    assert not list(d.glob(".*.tmp"))  # no temporary left beside the recording
 
 
 @pytest.mark.slow
