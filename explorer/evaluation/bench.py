@@ -51,8 +51,14 @@ def bench_sweep(
     octomap_updates: int = 50,
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
+    repeats: int = 5,
 ) -> dict[str, Any]:
-    """Time one link update in our map, in numpy on a dense grid, and in OctoMap."""
+    """Time one link update in our map, in numpy on a dense grid, and in OctoMap.
+
+    Each of the three is timed ``repeats`` times over the same poses (ours on a
+    fresh copy of the warmed map each time) and reported by its median: on a
+    shared machine one pass can be 50 % slower than the next.
+    """
     say = progress or (lambda _msg: None)
     rng = np.random.default_rng(seed)
     res, side = 0.001, 0.2
@@ -67,14 +73,21 @@ def bench_sweep(
     for T in poses[:warmup]:
         vmap.sweep(link, T)
     timed = poses[warmup:]
-    say(f"timing {updates} updates of the sparse map")
-    ours = _timed(lambda: [vmap.sweep(link, T) for T in timed]) / updates
+    say(f"timing {updates} updates of the sparse map, {repeats} times")
+    runs = []
+    for _ in range(repeats):
+        fresh = vmap.copy()
+        runs.append(_timed(lambda m=fresh: [m.sweep(link, T) for T in timed]) / updates)
+    ours = float(np.median(runs))
 
     say(f"timing {numpy_updates} updates of the numpy reference")
     ref = DenseReferenceMap(vmap.grid)
     for T in poses[: min(warmup, 100)]:
         ref.sweep(link, T)
-    numpy_s = _timed(lambda: [ref.sweep(link, T) for T in timed[:numpy_updates]]) / numpy_updates
+    numpy_s = float(np.median([
+        _timed(lambda: [ref.sweep(link, T) for T in timed[:numpy_updates]]) / numpy_updates
+        for _ in range(min(repeats, 3))
+    ]))
 
     voxel_sets = [inside_voxels(vmap.grid, link, T) for T in timed[:octomap_updates]]
     counts = [len(v) for v in voxel_sets]
@@ -83,7 +96,10 @@ def bench_sweep(
     for T in poses[: min(warmup, 50)]:
         tree.updateNodes(vmap.grid.centers(inside_voxels(vmap.grid, link, T)), False)
     points = [vmap.grid.centers(v) for v in voxel_sets]
-    octo_s = _timed(lambda: [tree.updateNodes(p, False) for p in points]) / octomap_updates
+    octo_s = float(np.median([
+        _timed(lambda: [tree.updateNodes(p, False) for p in points]) / octomap_updates
+        for _ in range(min(repeats, 3))
+    ]))
 
     # the same poses applied to a fresh sparse map and the dense reference must agree
     check = VoxelMap(vmap.grid)
@@ -95,12 +111,15 @@ def bench_sweep(
     return {
         "benchmark": "sweep",
         "us_per_link_update": ours * 1e6,
+        "us_per_link_update_runs": [r * 1e6 for r in runs],
         "octomap_us_per_link_update": octo_s * 1e6,
         "numpy_us_per_link_update": numpy_s * 1e6,
         "speedup_vs_octomap": octo_s / ours,
         "speedup_vs_numpy": numpy_s / ours,
         "voxels_per_update": float(np.mean(counts)),
         "updates": updates,
+        "repeats": repeats,
+        "statistic": "median of repeats",
         "warmup_updates": warmup,
         "target_side_m": side,
         "resolution_m": res,

@@ -35,7 +35,6 @@ SHAPE_CYLINDER = 2
 SHAPE_SPHERE = 3
 SHAPE_MESH = 4
 
-_SQRT3_2 = 0.8660254037844386
 
 
 @nb.njit(cache=True, inline="always")
@@ -134,6 +133,114 @@ def _column_interval(R, p, hs, w, cx, cy, nz, c0, zr):
     return klo, khi, klo_f, khi_f, False
 
 
+@nb.njit(cache=True, inline="always")
+def _steep_axis(r0, r1, h, w, dx, dy, c0):
+    """The slab of one steep box axis in k units: ``(u, v)``, as :func:`_column_interval`."""
+    A = r0 * dx + r1 * dy
+    return (h - A) * w + c0, (-h - A) * w + c0
+
+
+@nb.njit(cache=True, inline="always")
+def _steep_interval(u0, v0, u1, v1, u2, v2, zlo, zhi, nz):
+    """:func:`_column_interval`'s ends from the three slabs when every axis is steep.
+
+    ``zlo``/``zhi`` are the column's cut to ``zr`` (``c0 -/+ zr |w[3]|``). The same
+    floating point operations as :func:`_column_interval`, written out axis by
+    axis (its loop over the axes runs three times slower in numba), so it returns
+    the same values.
+    """
+    klo_f = max(max(max(zlo, min(u0, v0)), min(u1, v1)), min(u2, v2))
+    khi_f = min(min(min(zhi, max(u0, v0)), max(u1, v1)), max(u2, v2))
+    if khi_f < -1.0 or klo_f > nz:
+        return 1, 0, 0.0, 0.0, False
+    klo = max(math.ceil(klo_f), 0)
+    khi = min(math.floor(khi_f), nz - 1)
+    if _near_integer(klo_f) or _near_integer(khi_f):
+        return klo, khi, klo_f, khi_f, True
+    if klo > khi:
+        return 1, 0, 0.0, 0.0, False
+    return klo, khi, klo_f, khi_f, False
+
+
+@nb.njit(cache=True)
+def _block_column_reach(bi, bj, R, p, hs, w, origin, res, nz, c0, zr, steep):
+    """Voxels k that any column of block column (bi, bj) may empty: ``(kmin, kmax)``.
+
+    A cull, not the answer: every box axis's slab is widened by how far its
+    coordinate can move over the block's 8 x 8 column centres (3.5 voxels from the
+    block centre along x and y) and clipped at the block centre, so the interval
+    holds every column's; 1e-3 voxel more on each end covers rounding (the
+    predicates themselves are exact to about 1e-12 voxel). ``(1, 0)``: no column
+    of the block meets the box. When some axis is not steep: ``(0, nz - 1)``.
+    """
+    if not steep:
+        return 0, nz - 1
+    cx = origin[0] + ((bi << 3) + 4) * res
+    cy = origin[1] + ((bj << 3) + 4) * res
+    klo_f = c0 - zr * abs(w[3])
+    khi_f = c0 + zr * abs(w[3])
+    for a in range(3):
+        A = R[0, a] * (cx - p[0]) + R[1, a] * (cy - p[1])
+        reach = hs[a] + 3.5 * res * (abs(R[0, a]) + abs(R[1, a]))
+        u = (reach - A) * w[a] + c0
+        v = (-reach - A) * w[a] + c0
+        klo_f = max(klo_f, min(u, v))
+        khi_f = min(khi_f, max(u, v))
+    return max(math.ceil(klo_f - 1e-3), 0), min(math.floor(khi_f + 1e-3), nz - 1)
+
+
+@nb.njit(cache=True)
+def _block_columns(lo, hi, bi, bj, i0, i1, j0, j1, R, p, hs, w, origin, res, nz, c0, zr, steep):
+    """Fill ``lo``/``hi`` (8, 8) with the k interval of each column of block column (bi, bj).
+
+    Returns ``(kmin, kmax, max_lo, min_hi, all_cols)`` over the non-empty columns;
+    ``all_cols`` is False when a column is empty or outside ``i0..i1 x j0..j1``.
+    ``steep``: every box axis is steep, so :func:`_steep_interval` applies.
+    """
+    kmin = nz
+    kmax = -1
+    max_lo = -1
+    min_hi = nz
+    all_cols = True
+    r00, r01, r02 = R[0, 0], R[0, 1], R[0, 2]
+    r10, r11, r12 = R[1, 0], R[1, 1], R[1, 2]
+    h0, h1, h2 = hs[0], hs[1], hs[2]
+    w0, w1, w2 = w[0], w[1], w[2]
+    zlo = c0 - zr * abs(w[3])
+    zhi = c0 + zr * abs(w[3])
+    for li in range(8):
+        i, cx = _voxel(bi, li, origin[0], res)
+        dx = cx - p[0]
+        for lj in range(8):
+            j = (bj << 3) + lj
+            if i < i0 or i > i1 or j < j0 or j > j1:
+                lo[li, lj] = 1
+                hi[li, lj] = 0
+                all_cols = False
+                continue
+            cy = origin[1] + (j + 0.5) * res
+            if steep:
+                dy = cy - p[1]
+                u0, v0 = _steep_axis(r00, r10, h0, w0, dx, dy, c0)
+                u1, v1 = _steep_axis(r01, r11, h1, w1, dx, dy, c0)
+                u2, v2 = _steep_axis(r02, r12, h2, w2, dx, dy, c0)
+                a, b, af, bf, settle = _steep_interval(u0, v0, u1, v1, u2, v2, zlo, zhi, nz)
+            else:
+                a, b, af, bf, settle = _column_interval(R, p, hs, w, cx, cy, nz, c0, zr)
+            if settle:
+                a, b = _settle(R, p, hs, cx, cy, origin[2], res, nz, a, b, af, bf)
+            lo[li, lj] = a
+            hi[li, lj] = b
+            if a <= b:
+                kmin = min(kmin, a)
+                kmax = max(kmax, b)
+                max_lo = max(max_lo, a)
+                min_hi = min(min_hi, b)
+            else:
+                all_cols = False
+    return kmin, kmax, max_lo, min_hi, all_cols
+
+
 @nb.njit(cache=True)
 def _settle(R, p, hs, cx, cy, oz, res, nz, klo, khi, klo_f, khi_f):
     if klo > khi:
@@ -172,11 +279,15 @@ def full_block(all_cols, max_lo, min_hi, kb0, kb1):
 
 
 @nb.njit(cache=True)
-def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, R, p, h, margin):
+def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, T, h, margin):
     """Set Empty every voxel wholly inside the box of half-extents h shrunk by margin.
 
-    Returns (status, voxels newly Empty, of which were PossibleContact/Contact).
+    ``T`` is the box's 4x4 pose (passed whole: two slices cost more in Python than
+    the kernel's time for a far link). Returns (status, voxels newly Empty, of
+    which were PossibleContact/Contact).
     """
+    R = T[:3, :3]
+    p = T[:3, 3]
     nx, ny, nz = shape[0], shape[1], shape[2]
     hs = box_shrunk_half_extents(R, h, margin, res)
     if hs[0] < 0.0 or hs[1] < 0.0 or hs[2] < 0.0:
@@ -188,6 +299,7 @@ def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, 
         w[x] = 1.0 / (R[2, x] * res) if abs(R[2, x]) >= 1e-12 else 0.0
     w[3] = 1.0 / res
     zr = ext[2] + res  # every centre inside the shrunk box is within ext[2] of p_z
+    steep = abs(R[2, 0]) >= 1e-3 and abs(R[2, 1]) >= 1e-3 and abs(R[2, 2]) >= 1e-3
     c0 = (p[2] - origin[2]) / res - 0.5
     i0, i1 = _index_range(p[0], ext[0], origin[0], res, nx)
     j0, j1 = _index_range(p[1], ext[1], origin[1], res, ny)
@@ -200,42 +312,23 @@ def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, 
     contact = 0
     for bi in range(i0 >> 3, (i1 >> 3) + 1):
         for bj in range(j0 >> 3, (j1 >> 3) + 1):
-            # skip block columns that are already Empty over the whole k range
+            kr0, kr1 = _block_column_reach(bi, bj, R, p, hs, w, origin, res, nz, c0, zr, steep)
+            kr0 = max(kr0, k0)
+            kr1 = min(kr1, k1)
+            if kr0 > kr1:
+                continue
+            # skip block columns that are already Empty over the k range they may reach
             work = False
-            for bk in range(k0 >> 3, (k1 >> 3) + 1):
+            for bk in range(kr0 >> 3, (kr1 >> 3) + 1):
                 leaf, st = leaf_lookup(top, mids, bi, bj, bk)
                 if leaf >= 0 or st != EMPTY:
                     work = True
                     break
             if not work:
                 continue
-            kmin = nz
-            kmax = -1
-            max_lo = -1
-            min_hi = nz
-            all_cols = True
-            for li in range(8):
-                i, cx = _voxel(bi, li, origin[0], res)
-                for lj in range(8):
-                    j = (bj << 3) + lj
-                    if i < i0 or i > i1 or j < j0 or j > j1:
-                        lo[li, lj] = 1
-                        hi[li, lj] = 0
-                        all_cols = False
-                        continue
-                    cy = origin[1] + (j + 0.5) * res
-                    a, b, af, bf, settle = _column_interval(R, p, hs, w, cx, cy, nz, c0, zr)
-                    if settle:
-                        a, b = _settle(R, p, hs, cx, cy, origin[2], res, nz, a, b, af, bf)
-                    lo[li, lj] = a
-                    hi[li, lj] = b
-                    if a <= b:
-                        kmin = min(kmin, a)
-                        kmax = max(kmax, b)
-                        max_lo = max(max_lo, a)
-                        min_hi = min(min_hi, b)
-                    else:
-                        all_cols = False
+            kmin, kmax, max_lo, min_hi, all_cols = _block_columns(
+                lo, hi, bi, bj, i0, i1, j0, j1, R, p, hs, w, origin, res, nz, c0, zr, steep
+            )
             if kmin > kmax:
                 continue
             for bk in range(kmin >> 3, (kmax >> 3) + 1):
@@ -277,117 +370,6 @@ def sweep_box(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, 
                             dc, dk = _empty(leaves, leaf, li, lj, k & 7)
                             changed += dc
                             contact += dk
-                collapse_leaf_if_uniform(
-                    top, mids, leaves, mid_free, leaf_free, meta, bi, bj, bk, leaf
-                )
-    return 0, changed, contact
-
-
-@nb.njit(cache=True)
-def sdf_value(kind, params, grid, grid_origin, grid_spacing, d0, d1, d2):
-    """Upper bound of the signed distance [m] at local point d (exact but for the mesh grid)."""
-    if kind == SHAPE_CAPSULE:
-        half = params[1]
-        dz = d2 - min(max(d2, -half), half)
-        return np.sqrt(d0 * d0 + d1 * d1 + dz * dz) - params[0]
-    if kind == SHAPE_CYLINDER:
-        dr = np.sqrt(d0 * d0 + d1 * d1) - params[0]
-        dz = abs(d2) - params[1]
-        er = max(dr, 0.0)
-        ez = max(dz, 0.0)
-        return np.sqrt(er * er + ez * ez) + min(max(dr, dz), 0.0)
-    if kind == SHAPE_SPHERE:
-        return np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - params[0]
-    # mesh: nearest grid sample, raised by the largest distance to it
-    gi = math.floor((d0 - grid_origin[0]) / grid_spacing + 0.5)
-    gj = math.floor((d1 - grid_origin[1]) / grid_spacing + 0.5)
-    gk = math.floor((d2 - grid_origin[2]) / grid_spacing + 0.5)
-    if gi < 0 or gj < 0 or gk < 0:
-        return np.inf
-    if gi >= grid.shape[0] or gj >= grid.shape[1] or gk >= grid.shape[2]:
-        return np.inf
-    return grid[gi, gj, gk] + grid_spacing * _SQRT3_2
-
-
-@nb.njit(cache=True)
-def sweep_sdf(top, mids, leaves, mid_free, leaf_free, meta, shape, origin, res, R, p, kind,
-              params, grid, grid_origin, grid_spacing, bbox_center, bbox_half, threshold):
-    """Set Empty every voxel whose centre has signed distance <= threshold (< 0).
-
-    ``bbox_center``/``bbox_half`` bound the solid in its frame; the threshold is
-    ``-(margin + res * sqrt(3) / 2)``. Returns like :func:`sweep_box`.
-    """
-    nx, ny, nz = shape[0], shape[1], shape[2]
-    # world position of the bounding box centre
-    q = np.empty(3)
-    for x in range(3):
-        q[x] = p[x] + R[x, 0] * bbox_center[0] + R[x, 1] * bbox_center[1] + R[x, 2] * bbox_center[2]
-    ext = np.empty(3)
-    for x in range(3):
-        ext[x] = (
-            abs(R[x, 0]) * bbox_half[0] + abs(R[x, 1]) * bbox_half[1] + abs(R[x, 2]) * bbox_half[2]
-        )
-    i0, i1 = _index_range(q[0], ext[0], origin[0], res, nx)
-    j0, j1 = _index_range(q[1], ext[1], origin[1], res, ny)
-    k0, k1 = _index_range(q[2], ext[2], origin[2], res, nz)
-    if i0 > i1 or j0 > j1 or k0 > k1:
-        return 0, 0, 0
-    mask = np.zeros((8, 8, 8), dtype=np.bool_)
-    changed = 0
-    contact = 0
-    for bi in range(i0 >> 3, (i1 >> 3) + 1):
-        for bj in range(j0 >> 3, (j1 >> 3) + 1):
-            for bk in range(k0 >> 3, (k1 >> 3) + 1):
-                leaf, st = leaf_lookup(top, mids, bi, bj, bk)
-                if leaf < 0 and st == EMPTY:
-                    continue
-                anyv = False
-                for li in range(8):
-                    i, cx = _voxel(bi, li, origin[0], res)
-                    for lj in range(8):
-                        j, cy = _voxel(bj, lj, origin[1], res)
-                        for lk in range(8):
-                            k, cz = _voxel(bk, lk, origin[2], res)
-                            mask[li, lj, lk] = False
-                            if i < i0 or i > i1 or j < j0 or j > j1 or k < k0 or k > k1:
-                                continue
-                            d0 = (
-                                R[0, 0] * (cx - p[0])
-                                + R[1, 0] * (cy - p[1])
-                                + R[2, 0] * (cz - p[2])
-                            )
-                            d1 = (
-                                R[0, 1] * (cx - p[0])
-                                + R[1, 1] * (cy - p[1])
-                                + R[2, 1] * (cz - p[2])
-                            )
-                            d2 = (
-                                R[0, 2] * (cx - p[0])
-                                + R[1, 2] * (cy - p[1])
-                                + R[2, 2] * (cz - p[2])
-                            )
-                            if abs(d0 - bbox_center[0]) > bbox_half[0]:
-                                continue
-                            if abs(d1 - bbox_center[1]) > bbox_half[1]:
-                                continue
-                            if abs(d2 - bbox_center[2]) > bbox_half[2]:
-                                continue
-                            if (
-                                sdf_value(kind, params, grid, grid_origin, grid_spacing, d0, d1, d2)
-                                <= threshold
-                            ):
-                                mask[li, lj, lk] = True
-                                anyv = True
-                if not anyv:
-                    continue
-                leaf = ensure_leaf(top, mids, leaves, mid_free, leaf_free, meta, bi, bj, bk)
-                if leaf == OVERFLOW:
-                    return OVERFLOW, changed, contact
-                for li, lj, lk in np.ndindex(8, 8, 8):
-                    if mask[li, lj, lk]:
-                        dc, dk = _empty(leaves, leaf, li, lj, lk)
-                        changed += dc
-                        contact += dk
                 collapse_leaf_if_uniform(
                     top, mids, leaves, mid_free, leaf_free, meta, bi, bj, bk, leaf
                 )

@@ -13,13 +13,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from explorer.exceptions import InvalidInputError, TargetVolumeError
 from explorer.map import kernels as _kernels
+from explorer.map import sdf_kernel as _sdf_kernel
 from explorer.map import tree as _tree
 from explorer.map.link_voxels import LinkVoxelizer
 from explorer.map.octree import count_region_leaves, count_region_leaves_dense
@@ -27,6 +28,7 @@ from robots.poses import as_pose_fast
 
 # numba dispatchers are untyped; mypy's view of their __call__ is wrong
 K: Any = _kernels
+SDF: Any = _sdf_kernel
 TREE: Any = _tree
 
 #: Largest number of voxels a target volume may hold (int64 keys stay exact far above).
@@ -140,9 +142,8 @@ def _check_resolution(resolution: float) -> float:
     return res
 
 
-@dataclass(frozen=True)
-class SweepResult:
-    """What one link update changed.
+class SweepResult(NamedTuple):
+    """What one link update changed (a named tuple: built once per link per tick).
 
     Attributes:
         emptied: voxels that became Empty.
@@ -266,8 +267,6 @@ class VoxelMap:
 
     def sweep_checked(self, link: LinkVoxelizer, T: NDArray[np.float64]) -> SweepResult:
         """:meth:`sweep` for a caller that has checked ``T`` (4x4 float64 rigid) and the link."""
-        R = T[:3, :3]
-        p = T[:3, 3]
         emptied = contact = 0
         while True:
             if link.kind == K.SHAPE_BOX:
@@ -276,19 +275,17 @@ class VoxelMap:
                     self._shape,
                     self._origin,
                     self.resolution,
-                    R,
-                    p,
+                    T,
                     link.params,
                     link.inside_margin,
                 )
             else:
-                status, e, c = K.sweep_sdf(
+                status, e, c = SDF.sweep_sdf(
                     *self._pools(),
                     self._shape,
                     self._origin,
                     self.resolution,
-                    R,
-                    p,
+                    T,
                     link.kind,
                     link.params,
                     link.grid,

@@ -96,3 +96,37 @@ def test_box_kernel_matches_reference_with_nearly_level_axes():
             T = make_pose(R, p)
             assert vmap.sweep(link, T).emptied == ref.sweep(link, T)
         np.testing.assert_array_equal(vmap.dense(), ref.states)
+
+
+def test_block_cull_holds_every_voxel_its_block_column_empties():
+    """sweep_box skips a block column when its widened slab reach misses it: never wrongly."""
+    from explorer.map import kernels as K
+    from explorer.map.kernels_ref import inside_voxels as ref_inside
+
+    rng = np.random.default_rng(21)
+    res = 0.001
+    vmap = VoxelMap.from_bounds([0, 0, 0], [0.08, 0.08, 0.08], res)
+    nz = vmap.grid.shape[2]
+    origin = np.asarray(vmap.grid.origin, dtype=np.float64)
+    checked = 0
+    for name in ("box", "thin_box"):
+        for margin in (0.0, 0.0007):
+            link = LinkVoxelizer(LINK_SHAPES[name], res, margin)
+            for _ in range(30):
+                T = random_pose(rng, 0.0, 0.08)
+                R, p = T[:3, :3], T[:3, 3]
+                hs = K.box_shrunk_half_extents(R, link.params, link.inside_margin, res)
+                if min(hs) < 0.0 or min(abs(R[2])) < 1e-3:
+                    continue
+                w = np.array([1.0 / (R[2, a] * res) for a in range(3)] + [1.0 / res])
+                ext = np.abs(R) @ hs
+                c0 = (p[2] - origin[2]) / res - 0.5
+                ijk = ref_inside(vmap.grid, link, T)
+                for bi, bj in {(int(i) >> 3, int(j) >> 3) for i, j, _ in ijk}:
+                    k0, k1 = K._block_column_reach(
+                        bi, bj, R, p, hs, w, origin, res, nz, c0, ext[2] + res, True
+                    )
+                    mine = ijk[((ijk[:, 0] >> 3) == bi) & ((ijk[:, 1] >> 3) == bj), 2]
+                    assert k0 <= mine.min() and mine.max() <= k1
+                    checked += 1
+    assert checked > 100
