@@ -57,6 +57,7 @@ class BoxClearance:
         self._centres = np.array([c for c, _ in self._obbs])
         self._halves = np.array([h for _, h in self._obbs])
         self._table_mask = geometry.body_above_table
+        self._poser = geometry.kinematics.body_poser(self._bodies)
         # the object's box grown by the clearance, and the lowest height allowed
         self._box_centre = 0.5 * (hi_a + lo_a)
         self._box_half = 0.5 * (hi_a - lo_a) + self.clearance
@@ -67,7 +68,7 @@ class BoxClearance:
 
         Compiled; :meth:`rigid_ok_reference` is its numpy twin.
         """
-        poses = np.asarray(self.geometry.kinematics.rigid_body_poses(q, self._bodies))
+        poses = self._poser(q)
         return bool(_kernels.boxes_clear(poses, self._centres, self._halves, self._table_mask,
                                          self._box_centre, self._box_half, self._zmin))
 

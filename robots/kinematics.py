@@ -9,6 +9,7 @@ origin) with translations in [m].
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -220,9 +221,36 @@ class FingerArmKinematics:
     def rigid_body_poses(self, q_arm: ArrayLike,
                          bodies: list[RigidBody] | None = None) -> list[NDArray[np.float64]]:
         """World pose (4x4) of each body of :meth:`rigid_bodies` (same order)."""
-        bodies = self.rigid_bodies() if bodies is None else bodies
-        frames = self.frame_poses(q_arm, None)
-        return [frames[b.link] @ b.pose for b in bodies]
+        return list(self.rigid_body_pose_stack(q_arm, bodies))
+
+    def rigid_body_pose_stack(self, q_arm: ArrayLike,
+                              bodies: list[RigidBody] | None = None) -> NDArray[np.float64]:
+        """:meth:`rigid_body_poses` as one (n, 4, 4) array (see :meth:`body_poser`)."""
+        return self.body_poser(self.rigid_bodies() if bodies is None else bodies)(q_arm)
+
+    def body_poser(self, bodies: list[RigidBody]) -> Callable[[ArrayLike], NDArray[np.float64]]:
+        """A function of the arm angles giving the world poses (n, 4, 4) of ``bodies``.
+
+        Prepared once for a fixed list of bodies (the planners' clearance check poses
+        them thousands of times per plan): the forward kinematics, the frames the
+        bodies hang from, and one batched product; each pose is bit for bit
+        ``frame @ body.pose``, as :meth:`rigid_body_poses` gives it.
+        """
+        links = sorted({b.link for b in bodies})
+        fids = [self._link_frames[name] for name in links]  # link frames, as frame_poses
+        which = np.array([links.index(b.link) for b in bodies], dtype=np.intp)
+        local = (np.stack([np.asarray(b.pose, dtype=np.float64) for b in bodies])
+                 if bodies else np.zeros((0, 4, 4)))
+        model, data = self.model, self.data
+        frames = np.empty((len(fids), 4, 4))
+
+        def poses(q_arm: ArrayLike) -> NDArray[np.float64]:
+            pin.forwardKinematics(model, data, self._set(q_arm, None))
+            for k, fid in enumerate(fids):
+                frames[k] = pin.updateFramePlacement(model, data, fid).homogeneous
+            return np.matmul(frames[which], local)
+
+        return poses
 
     # ------------------------------------------------------------------ error bounds
     def position_error_bound(self, arm_joint_error: ArrayLike, finger_angle_error: ArrayLike
@@ -297,34 +325,39 @@ class FingerArmKinematics:
         q = np.concatenate([q0, fa])
         pe = re = math.inf
         it = 0
+        damped = opts.damping * np.eye(6)  # per solve: the same values, built once
+        model, data = self.model, self.data
         for it in range(1, opts.max_iterations + 1):
-            pin.forwardKinematics(self.model, self.data, q)
-            current = pin.updateFramePlacement(self.model, self.data, fid)
+            pin.forwardKinematics(model, data, q)
+            current = pin.updateFramePlacement(model, data, fid)
             if opts.world_error:
                 err = np.concatenate([T_target.translation - current.translation,
                                       pin.log3(T_target.rotation @ current.rotation.T)])
             else:
                 err = pin.log6(current.actInv(T_target)).vector  # in the local frame
-            pe = float(np.linalg.norm(T_target.translation - current.translation))
-            re = float(np.linalg.norm(err[3:]))
+            # np.linalg.norm of a vector is sqrt(x . x): the same float, a tenth of the time
+            d = T_target.translation - current.translation
+            pe = math.sqrt(d.dot(d))
+            r = err[3:]
+            re = math.sqrt(r.dot(r))
             if pe <= opts.position_tolerance and re <= opts.rotation_tolerance and (
                     it > 1 or not opts.centring):  # a centring solve takes its first step
                 break
             if opts.world_error:
-                pin.computeJointJacobians(self.model, self.data, q)
-                J = pin.getFrameJacobian(self.model, self.data, fid,
+                pin.computeJointJacobians(model, data, q)
+                J = pin.getFrameJacobian(model, data, fid,
                                          pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:, :N_ARM]
             else:
-                J = pin.computeFrameJacobian(self.model, self.data, q, fid,
+                J = pin.computeFrameJacobian(model, data, q, fid,
                                              pin.ReferenceFrame.LOCAL)[:, :N_ARM]
                 J = pin.Jlog6(current.actInv(T_target)) @ J
             if it == 1 and opts.centring:
-                Jp = J.T @ np.linalg.solve(J @ J.T + opts.damping * np.eye(6), np.eye(6))
+                Jp = J.T @ np.linalg.solve(J @ J.T + damped, np.eye(6))
                 pull = (0.5 * (self.lower + self.upper) - q[:N_ARM]) * (
                     opts.centring / (self.upper - self.lower))
                 dq = Jp @ err + (np.eye(N_ARM) - Jp @ J) @ pull
             else:
-                dq = J.T @ np.linalg.solve(J @ J.T + opts.damping * np.eye(6), err)
+                dq = J.T @ np.linalg.solve(J @ J.T + damped, err)
             step = float(np.max(np.abs(dq)))
             if step > opts.max_step:
                 dq *= opts.max_step / step

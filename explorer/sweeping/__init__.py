@@ -11,7 +11,8 @@ if TYPE_CHECKING:
     from explorer.sweeping.contact_model import FrictionCone, TorqueReading
     from explorer.sweeping.contact_sets import ContactSet, SetStatus
     from explorer.sweeping.detector import ContactDetector, DetectorOptions, deflection_magnitude
-    from explorer.sweeping.sweeper import Sweeper, SweeperOptions, UpdateResult
+    from explorer.sweeping.options import SweeperOptions
+    from explorer.sweeping.sweeper import Sweeper, UpdateResult
 
 __all__ = [
     "ContactDetector",
@@ -33,7 +34,7 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "FrictionCone": "explorer.sweeping.contact_model:FrictionCone",
     "SetStatus": "explorer.sweeping.contact_sets:SetStatus",
     "Sweeper": "explorer.sweeping.sweeper:Sweeper",
-    "SweeperOptions": "explorer.sweeping.sweeper:SweeperOptions",
+    "SweeperOptions": "explorer.sweeping.options:SweeperOptions",
     "TorqueReading": "explorer.sweeping.contact_model:TorqueReading",
     "UpdateResult": "explorer.sweeping.sweeper:UpdateResult",
     "deflection_magnitude": "explorer.sweeping.detector:deflection_magnitude",

@@ -30,91 +30,11 @@ from explorer.exceptions import InvalidInputError
 from explorer.map.link_voxels import LinkVoxelizer
 from explorer.map.voxel_map import State, VoxelMap, candidate_box
 from explorer.sweeping.classify import classify
-from explorer.sweeping.contact_model import FrictionCone, TorqueReading
+from explorer.sweeping.contact_model import TorqueReading
 from explorer.sweeping.contact_sets import ContactSet, SetStatus, freeze
+from explorer.sweeping.options import SweeperOptions as SweeperOptions  # re-exported
 from robots.poses import as_pose_fast, invert
 from robots.shapes import Box, Shape
-
-
-@dataclass(frozen=True)
-class SweeperOptions:
-    """Options of :class:`Sweeper`.
-
-    Attributes:
-        margin: safety margin [m]: links are shrunk by it before voxels are
-            emptied and grown by it when contact candidates are collected. It
-            must cover the error of the measured link poses (sensor noise) and
-            how far the simulator lets links penetrate objects.
-        span_threshold: a set whose largest voxel-centre distance is at most this
-            [m] is a localized contact (the paper used 40 mm with 1 mm voxels).
-        reopen_distance: while contact persists, open a new set each time some
-            corner of the sensing link's bounds has moved this far [m] since the
-            last set opened; ``None`` opens sets only at contact onset.
-        contact_model: when given, and the update carries a
-            :class:`~explorer.sweeping.contact_model.TorqueReading`, a new set keeps only
-            the candidates where a single contact within the friction cone could
-            have bent the joint the measured way, and (when the reading carries
-            an earlier pose) moved the way the finger did (paper Fig. 6).
-            ``None``: every candidate, as in Algorithm 1.
-        tip_margin: extra margin [m] at the tip (the +z end of a sensing box
-            link) while no contact is detected: a force whose line passes near
-            the compliant joint (the tip pushed along the finger, or an edge
-            meeting a tip edge) barely bends it, and the link may be sinking
-            into an object unseen; the tip's last ``tip_margin`` then empties
-            nothing. In a detected contact the joint is bent, the force has a
-            lever and the link does not sink, so the whole link (shrunk by
-            ``margin``) empties as usual.
-        edge_radius: the box links' edges and corners are rounded by this [m]
-            (:attr:`robots.finger.FingerSpec.edge_radius`): voxels are emptied
-            only inside the rounded links (:meth:`Sweeper._emptying`), and contact
-            candidates are collected as for the sharp box shrunk by
-            :attr:`explorer.map.link_voxels.LinkVoxelizer.inside_margin`.
-        thickness_threshold: when given, a set localizes only when, besides its
-            span, its extent along its surface normal estimate (the finger's normal
-            there, reversed: :meth:`Sweeper._normal`) is at most this [m] more than
-            a flat contact leaves (:func:`~.contact_sets.sheet_within`): a sheet or a
-            line on the surface, not a set that still holds voxels off the surface
-            beside the finger (a 40 mm span admits those: they put Contact voxels
-            15-30 mm off the object). A set whose normal cannot be estimated does
-            not localize. None: the span alone (the paper).
-        contact_radius: when given, the radius rule replaces the span rule (and the
-            thickness one): a set localizes once one of its voxels lies within this
-            [m] of every other one of its voxels, and only such voxels become
-            Contact. Since the set keeps a voxel that holds the contact, every
-            Contact voxel is then within this of one, whatever the object's shape:
-            a sheet or a line the pad left over an edge, whose voxels a span rule
-            would all call Contact though the object may be under few of them,
-            stays PossibleContact (an outer bound). A localized set that narrows on
-            paints the voxels that come within the radius. None: the span rule.
-    """
-
-    margin: float = 0.0005
-    span_threshold: float = 0.040
-    reopen_distance: float | None = 0.002
-    contact_model: FrictionCone | None = None
-    tip_margin: float = 0.0
-    edge_radius: float = 0.0
-    thickness_threshold: float | None = None
-    contact_radius: float | None = None
-
-    def __post_init__(self) -> None:
-        for name in ("thickness_threshold", "contact_radius"):
-            t = getattr(self, name)
-            if t is not None and not (isinstance(t, int | float) and np.isfinite(t) and t >= 0):
-                raise InvalidInputError(
-                    f"SweeperOptions.{name} must be a length >= 0 [m] or None, got {t!r}"
-                )
-        for name in ("margin", "span_threshold", "tip_margin", "edge_radius"):
-            v = getattr(self, name)
-            if not isinstance(v, int | float) or not np.isfinite(v) or v < 0:
-                raise InvalidInputError(
-                    f"SweeperOptions.{name} must be a length >= 0 [m], got {v!r}"
-                )
-        r = self.reopen_distance
-        if r is not None and (not np.isfinite(r) or r <= 0):
-            raise InvalidInputError(
-                f"SweeperOptions.reopen_distance must be > 0 [m] or None, got {r!r}"
-            )
 
 
 @dataclass(frozen=True)
@@ -185,6 +105,12 @@ class Sweeper:
                 tipless = (self._emptying(Box((sx, sy, sz - tip)), vmap.resolution), -0.5 * tip)
             self._sweep_links.append((name, self._emptying(shape, vmap.resolution), tipless))
         self._sets: list[ContactSet] = []
+        # index bounds of every set by id, and whether it can still narrow (not
+        # FALSE): _narrow tests them against the swept boxes at once, not set by set
+        self._set_lo = np.zeros((0, 3), np.int64)
+        self._set_hi = np.zeros((0, 3), np.int64)
+        self._set_live = np.zeros(0, bool)
+        self._dirty: set[int] = set()  # sets whose voxels changed since _classify
         self._in_contact = False
         self._last_open_corners: NDArray[np.float64] | None = None
         self.updates = 0
@@ -311,16 +237,36 @@ class Sweeper:
             s.normal = self._normal(s, g.centers(g.unlinear(s.voxels)))
 
     # -- steps ------------------------------------------------------------------------
+    def _track(self, s: ContactSet) -> None:
+        """Record set ``s``'s index bounds and liveness (after it opened or narrowed)."""
+        n = len(self._set_live)
+        if s.id >= n:
+            grow = max(64, 2 * n, s.id + 1)
+            self._set_lo = np.concatenate([self._set_lo, np.zeros((grow - n, 3), np.int64)])
+            self._set_hi = np.concatenate([self._set_hi, np.zeros((grow - n, 3), np.int64)])
+            self._set_live = np.concatenate([self._set_live, np.zeros(grow - n, bool)])
+        self._set_lo[s.id] = s.lo
+        self._set_hi[s.id] = s.hi
+        self._set_live[s.id] = s.status is not SetStatus.FALSE
+        if s.dirty:
+            self._dirty.add(s.id)
+
     def _narrow(self, swept: list[tuple[NDArray, NDArray]], t: float) -> list[int]:
         grid = self.map.grid
-        falsified = []
-        for s in self._sets:
-            if s.status is SetStatus.FALSE:
-                continue
-            if not any(np.all(s.lo < hi) and np.all(lo < s.hi) for lo, hi in swept):
-                continue
-            states = self.map.states_at(grid.unlinear(s.voxels))
-            keep = states != State.EMPTY
+        falsified: list[int] = []
+        n = len(self._sets)
+        lo_all, hi_all = self._set_lo[:n], self._set_hi[:n]
+        meets = np.zeros(n, bool)
+        for lo, hi in swept:
+            meets |= np.all(lo_all < hi, axis=1) & np.all(lo < hi_all, axis=1)
+        hit = [self._sets[i] for i in np.flatnonzero(meets & self._set_live[:n])]
+        if not hit:
+            return falsified
+        # one lookup for the voxels of every set the swept boxes meet
+        keys = np.concatenate([s.voxels for s in hit])
+        still = self.map.states_at(grid.unlinear(keys)) != State.EMPTY
+        ends = np.cumsum([s.size for s in hit])
+        for s, keep in zip(hit, np.split(still, ends[:-1]), strict=True):
             if keep.all():
                 continue
             s.set_voxels(s.voxels[keep], grid)
@@ -328,6 +274,7 @@ class Sweeper:
                 s.status = SetStatus.FALSE
                 s.t_closed = t
                 falsified.append(s.id)
+            self._track(s)
         return falsified
 
     def _corners(self, poses: Mapping[str, NDArray[np.float64]]) -> NDArray[np.float64]:
@@ -404,6 +351,7 @@ class Sweeper:
                 t_closed=t,
             )
             self._sets.append(s)
+            self._track(s)
             return s.id
         ijk = grid.unlinear(voxels)
         current = self.map.states_at(ijk)
@@ -412,10 +360,15 @@ class Sweeper:
         s = ContactSet(len(self._sets), t, name, freeze(poses[name]), freeze(voxels), len(voxels))
         s.set_voxels(voxels, grid)
         self._sets.append(s)
+        self._track(s)
         return s.id
 
     def _classify(self, t: float) -> list[int]:
-        return classify(self._sets, self.map, self.options, self._normal, t)
+        if not self._dirty:
+            return []
+        dirty = [self._sets[i] for i in sorted(self._dirty)]
+        self._dirty.clear()
+        return classify(dirty, self.map, self.options, self._normal, t)
 
     def _normal(self, s: ContactSet, centers: NDArray[np.float64]) -> NDArray[np.float64]:
         """Object surface normal: the finger's outward surface normal there, reversed.

@@ -115,3 +115,17 @@ def test_rigid_bodies_cover_every_arm_link(kin):
     assert FingerSpec.PROXIMAL in links
     poses = kin.rigid_body_poses(np.zeros(7), bodies)
     assert len(poses) == len(bodies)
+
+
+def test_body_poser_gives_each_frame_times_body_pose_bit_for_bit(kin):
+    bodies = kin.rigid_bodies()
+    poser = kin.body_poser(bodies)
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        q = rng.uniform(kin.lower, kin.upper)
+        frames = kin.frame_poses(q)
+        stack = poser(q)
+        assert stack.shape == (len(bodies), 4, 4)
+        for b, T in zip(bodies, stack, strict=True):
+            np.testing.assert_array_equal(T, frames[b.link] @ b.pose)
+    assert kin.body_poser([])(np.zeros(7)).shape == (0, 4, 4)
