@@ -16,7 +16,8 @@ from typing import Any
 
 from explorer.exceptions import InvalidInputError
 
-BENCHMARKS = ("sweep", "memory", "sim", "sinking", "episode", "batch", "planning")
+BENCHMARKS = ("sweep", "memory", "sim", "sinking", "episode", "batch", "planning", "all",
+              "compare")
 
 
 def progress(msg: str) -> None:
@@ -29,6 +30,10 @@ def bench(args: argparse.Namespace) -> int:
     from explorer.cli import checks
 
     checks.seed(args.seed)
+    if args.what in ("all", "compare"):
+        return _bench_history(args)
+    if args.snapshot is not None:
+        raise InvalidInputError(f"bench {args.what} takes no file (only 'compare' does)")
     result: dict[str, Any]
     if args.what == "sweep":
         from explorer.evaluation.bench import bench_sweep
@@ -75,6 +80,32 @@ def bench(args: argparse.Namespace) -> int:
         result = bench_planning(planner=args.planner, cost=args.cost, seed=max(1, args.seed))
         result["benchmark"] = "planning"
     print(json.dumps(result))
+    return 0
+
+
+def _bench_history(args: argparse.Namespace) -> int:
+    """``explorer bench all`` (one snapshot of every benchmark) and ``bench compare``."""
+    from explorer.evaluation import history
+    from explorer.io.safe_write import atomic_write, check_destination
+
+    if args.what == "compare":
+        if args.snapshot is None:
+            raise InvalidInputError("bench compare needs the snapshot to compare: "
+                                    "explorer bench compare NEW.json [--baseline FILE]")
+        new = history.load(args.snapshot)
+        base = history.load(args.baseline or history.BASELINE)
+        rows = history.compare(new, base)
+        print(history.format_rows(rows, new, base))
+        return 0
+    if args.snapshot is not None:
+        raise InvalidInputError("bench all takes no file; write the snapshot with --out FILE")
+    out = None if args.out is None else check_destination(args.out)  # before any work
+    snap = history.run_all(quick=args.quick, seed=args.seed, progress=progress)
+    text = json.dumps(snap)
+    if out is not None:
+        atomic_write(out, lambda f: f.write((json.dumps(snap, indent=1) + "\n").encode()))
+        progress(f"snapshot written to {out}")
+    print(text)
     return 0
 
 

@@ -162,8 +162,18 @@ def _export(sub: Sub) -> None:
 
 
 def _bench(sub: Sub) -> None:
-    b = sub.add_parser("bench", help="run a benchmark and print one JSON line")
+    b = sub.add_parser("bench", help="run a benchmark and print one JSON line; 'all': every "
+                       "benchmark in one snapshot; 'compare': a snapshot's ratios to a baseline")
     b.add_argument("what", choices=commands.BENCHMARKS)
+    b.add_argument("snapshot", nargs="?", default=None,
+                   help="for 'compare': the snapshot (explorer bench all --out) to compare")
+    b.add_argument("--baseline", default=None,
+                   help="for 'compare': the baseline snapshot (default: "
+                   "notebooks/results/bench/baseline.json)")
+    b.add_argument("--quick", action="store_true",
+                   help="for 'all': the short versions (sweep, sim, episodes of 10 s; "
+                   "what CI reports)")
+    b.add_argument("--out", default=None, help="for 'all': also write the snapshot to this file")
     b.add_argument("--seed", type=int, default=0)
     b.add_argument("--planner", default="rrtstar", help="for 'planning': the OMPL planner")
     b.add_argument("--cost", default="path_length", help="for 'planning': the cost spec")

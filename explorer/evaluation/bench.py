@@ -74,10 +74,11 @@ def bench_sweep(
         vmap.sweep(link, T)
     timed = poses[warmup:]
     say(f"timing {updates} updates of the sparse map, {repeats} times")
-    runs = []
-    for _ in range(repeats):
+    def one_pass() -> float:
         fresh = vmap.copy()
-        runs.append(_timed(lambda m=fresh: [m.sweep(link, T) for T in timed]) / updates)
+        return _timed(lambda: [fresh.sweep(link, T) for T in timed]) / updates
+
+    runs = [one_pass() for _ in range(repeats)]
     ours = float(np.median(runs))
 
     say(f"timing {numpy_updates} updates of the numpy reference")
