@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from robots.exceptions import KinematicsError
 from robots.finger import FingerSpec
-from robots.poses import as_pose
+from robots.poses import as_pose_fast
 from robots.shapes import Shape
 from robots.urdf import ARM_JOINTS, FLANGE_LINK, panda_finger_urdf
 
@@ -299,15 +299,19 @@ class FingerArmKinematics:
         """
         opts = IkOptions() if options is None else options
         fid = self._frame_id(link)
-        T_target = pin.SE3(as_pose(target, "ik target"))
+        T_target = pin.SE3(as_pose_fast(target, "ik target"))  # SE3 copies it
         q_seed = np.clip(np.asarray(q_seed, dtype=np.float64).reshape(N_ARM),
                          self.lower, self.upper)
         fa = np.zeros(N_FINGER) if finger_angles is None else np.asarray(finger_angles, float)
-        rng = np.random.default_rng(opts.seed)
+        rng = None  # made on the first restart: most queries need none
         best: tuple[float, NDArray, float, float] | None = None
         total = 0
         for attempt in range(opts.restarts + 1):
-            q0 = q_seed if attempt == 0 else rng.uniform(self.lower, self.upper)
+            if attempt == 0:
+                q0 = q_seed
+            else:
+                rng = np.random.default_rng(opts.seed) if rng is None else rng
+                q0 = rng.uniform(self.lower, self.upper)
             q, pe, re, it = self._dls(fid, T_target, q0, fa, opts)
             total += it
             score = pe + 0.1 * re
@@ -327,16 +331,18 @@ class FingerArmKinematics:
         it = 0
         damped = opts.damping * np.eye(6)  # per solve: the same values, built once
         model, data = self.model, self.data
+        target_t = T_target.translation  # a fresh copy per access: read once
+        lower, upper = self.lower, self.upper
         for it in range(1, opts.max_iterations + 1):
             pin.forwardKinematics(model, data, q)
             current = pin.updateFramePlacement(model, data, fid)
+            d = target_t - current.translation
             if opts.world_error:
-                err = np.concatenate([T_target.translation - current.translation,
-                                      pin.log3(T_target.rotation @ current.rotation.T)])
+                err = np.concatenate([d, pin.log3(T_target.rotation @ current.rotation.T)])
             else:
-                err = pin.log6(current.actInv(T_target)).vector  # in the local frame
+                to_target = current.actInv(T_target)
+                err = pin.log6(to_target).vector  # in the local frame
             # np.linalg.norm of a vector is sqrt(x . x): the same float, a tenth of the time
-            d = T_target.translation - current.translation
             pe = math.sqrt(d.dot(d))
             r = err[3:]
             re = math.sqrt(r.dot(r))
@@ -350,18 +356,18 @@ class FingerArmKinematics:
             else:
                 J = pin.computeFrameJacobian(model, data, q, fid,
                                              pin.ReferenceFrame.LOCAL)[:, :N_ARM]
-                J = pin.Jlog6(current.actInv(T_target)) @ J
+                J = pin.Jlog6(to_target) @ J
             if it == 1 and opts.centring:
                 Jp = J.T @ np.linalg.solve(J @ J.T + damped, np.eye(6))
-                pull = (0.5 * (self.lower + self.upper) - q[:N_ARM]) * (
-                    opts.centring / (self.upper - self.lower))
+                pull = (0.5 * (lower + upper) - q[:N_ARM]) * (opts.centring / (upper - lower))
                 dq = Jp @ err + (np.eye(N_ARM) - Jp @ J) @ pull
             else:
                 dq = J.T @ np.linalg.solve(J @ J.T + damped, err)
             step = float(np.max(np.abs(dq)))
             if step > opts.max_step:
                 dq *= opts.max_step / step
-            q[:N_ARM] = np.clip(q[:N_ARM] + dq, self.lower, self.upper)
+            # np.clip's own checks cost more than the step: the same min(max()) floats
+            q[:N_ARM] = np.minimum(np.maximum(q[:N_ARM] + dq, lower), upper)
         return q[:N_ARM].copy(), pe, re, it
 
 
