@@ -27,6 +27,7 @@ import numpy as np
 
 
 def main() -> None:
+    """Run the benchmarks of the checkout on the path and print its snapshot."""
     quick = "--quick" in sys.argv
     from explorer.evaluation import bench
 
