@@ -302,6 +302,12 @@ def _admits(x, n, pivot, axes, u, mu, k, cos_tol):  # pragma: no cover - compile
     out = np.zeros(x.shape[0], dtype=np.bool_)
     along = np.empty(k + 1)
     across = np.empty(k + 1)
+    # the polygon's corner directions, once (the same math.cos/sin of the same angles)
+    cos_j = np.empty(k + 1)
+    sin_j = np.empty(k + 1)
+    for j in range(1, k + 1):
+        ang = 2.0 * math.pi * (j - 1) / k
+        cos_j[j], sin_j[j] = math.cos(ang), math.sin(ang)
     for i in range(x.shape[0]):
         nx, ny, nz = n[i, 0], n[i, 1], n[i, 2]
         # tangent basis, as the reference builds it
@@ -319,8 +325,7 @@ def _admits(x, n, pivot, axes, u, mu, k, cos_tol):  # pragma: no cover - compile
         for j in range(k + 1):
             fx, fy, fz = -nx, -ny, -nz
             if j > 0:
-                ang = 2.0 * math.pi * (j - 1) / k
-                c, s = math.cos(ang), math.sin(ang)
+                c, s = cos_j[j], sin_j[j]
                 fx += mu * (c * ax + s * bx)
                 fy += mu * (c * ay + s * by)
                 fz += mu * (c * az + s * bz)
@@ -334,12 +339,13 @@ def _admits(x, n, pivot, axes, u, mu, k, cos_tol):  # pragma: no cover - compile
             length = math.hypot(a, b)
             longest = max(longest, length)
             if a >= cos_tol * length:
-                near = True
-        scale = math.sqrt(rx * rx + ry * ry + rz * rz)
-        if longest <= 1e-9 * max(scale, 1e-9):
+                near = True  # admitted whatever the other rays give
+                break
+        if near:
             out[i] = True
             continue
-        if near:
+        scale = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if longest <= 1e-9 * max(scale, 1e-9):
             out[i] = True
             continue
         for j in range(1, k + 1):
