@@ -35,7 +35,9 @@ def run_sim_benchmark(seconds: float = 20.0, seed: int = 0,
     ``cpu_time_s``, ``sim_time_s``,
     ``wall_time_s``, ``time_step_s``, ``steps``, ``contact_fraction`` (share of
     steps with the distal link touching the box), ``max_deflection_deg``,
-    ``rigid_collisions``, ``setup_time_s``.
+    ``rigid_collisions``, ``setup_time_s``, ``physics_wall_time_s`` (of ``wall_time_s``,
+    the time inside pybullet's ``stepSimulation``) and ``physics_ceiling_rtf`` (the
+    simulated time over it: the real-time factor with sensing and kinematics free).
     """
     t_setup = time.perf_counter()
     kin = FingerArmKinematics()
@@ -57,7 +59,7 @@ def run_sim_benchmark(seconds: float = 20.0, seed: int = 0,
     n_steps = max(1, round(seconds / dt))
     in_contact = 0
     peak = 0.0
-    t0, c0 = time.perf_counter(), time.process_time()
+    t0, c0, p0 = time.perf_counter(), time.process_time(), world.physics_wall_time
     for _ in range(n_steps):
         obs = world.step(path if world.path_done else None)
         kin.link_poses(obs.q_arm, obs.finger_angles)
@@ -65,6 +67,7 @@ def run_sim_benchmark(seconds: float = 20.0, seed: int = 0,
         in_contact += world.in_sensing_contact
     wall = time.perf_counter() - t0
     cpu = time.process_time() - c0
+    physics = world.physics_wall_time - p0
     rigid = world.rigid_collision_count
     world.close()
     sim_time = n_steps * dt
@@ -81,6 +84,8 @@ def run_sim_benchmark(seconds: float = 20.0, seed: int = 0,
         "max_deflection_deg": float(np.degrees(peak)),
         "rigid_collisions": rigid,
         "setup_time_s": setup,
+        "physics_wall_time_s": physics,
+        "physics_ceiling_rtf": sim_time / physics if physics > 0 else None,
         "seed": seed,
         "python": platform.python_version(),
     }

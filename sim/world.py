@@ -15,6 +15,7 @@ position motors at the Panda's effort limits.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -199,6 +200,7 @@ class World:
             self._rng = np.random.default_rng(seed)
             self._uniform = UniformStream(self._rng)
         self._steps = 0
+        self._physics_s = 0.0
         q0 = np.asarray(self.options.q_start, dtype=np.float64)
         self._follower = PathFollower(q0)
         self._q_cmd = q0.tolist()  # the arm's motor target (commanded())
@@ -222,6 +224,15 @@ class World:
     def time(self) -> float:
         """Simulation time [s] since reset."""
         return self._steps * self.options.time_step
+
+    @property
+    def physics_wall_time(self) -> float:
+        """Wall time [s] spent inside pybullet's ``stepSimulation`` since reset.
+
+        What the simulator itself costs: the ceiling of any loop's real-time factor on
+        this machine is ``time / physics_wall_time``.
+        """
+        return self._physics_s
 
     @property
     def path_done(self) -> bool:
@@ -262,7 +273,9 @@ class World:
             positionGains=self._kp, velocityGains=self._kd, physicsClientId=cid)
         pb.setJointMotorControlArray(robot, self._finger, pb.TORQUE_CONTROL,
                                      forces=self._finger_torques(), physicsClientId=cid)
+        t0 = time.perf_counter()
         pb.stepSimulation(physicsClientId=cid)
+        self._physics_s += time.perf_counter() - t0
         self._steps += 1
         self._read_state()
         self._monitor()

@@ -216,7 +216,10 @@ def bench_episode(
     """Real-time factor of a default episode of ``strategy`` (the whole closed loop).
 
     The default is ``explorer run``'s strategy (``planned``), whose OMPL queries count in
-    the loop's wall time; ``planning_time_p50_s`` is their median. With ``record``, the
+    the loop's wall time; ``planning_time_p50_s`` is their median. ``physics_ceiling_rtf``
+    is the simulated time over the wall time inside pybullet's ``stepSimulation`` (no
+    loop on this machine can be faster), ``own_work_s_per_sim_s`` the rest of the loop's
+    wall time per simulated second. With ``record``, the
     same episode runs again with a Rerun recording (into a temporary folder), and the
     figures say what recording cost: its real-time factor, the recorder's own time in the
     loop and in all, and the loss of real-time factor (``record_cost``, a fraction, from
@@ -240,6 +243,13 @@ def bench_episode(
         "loop_wall_time_s": m["loop_wall_time_s"],
         "wall_time_s": m["wall_time_s"],
         "planning_time_p50_s": m["planning_time_p50_s"],
+        # pybullet's stepping alone: the ceiling of the loop's real-time factor here,
+        # and what our own work (sensing, mapping, deciding) costs per simulated second
+        "physics_wall_time_s": m["physics_wall_time_s"],
+        "physics_ceiling_rtf": (m["sim_time_s"] / m["physics_wall_time_s"]
+                                if m["physics_wall_time_s"] > 0 else None),
+        "own_work_s_per_sim_s": (m["loop_wall_time_s"] - m["physics_wall_time_s"])
+        / m["sim_time_s"],
         "strategy": strategy,
         "object": result.object_placement,
         "contacts_detected": m["contacts_detected"],

@@ -150,6 +150,8 @@ def run_episode(
             "loop_wall_time_s": loop.loop_wall,
             # simulated seconds per wall second of the closed loop (set-up and metrics excluded)
             "real_time_factor": loop.sim_time / loop.loop_wall if loop.loop_wall > 0 else None,
+            # of the loop's wall time, what pybullet's stepping took (the loop's ceiling)
+            "physics_wall_time_s": loop.physics_wall,
             "planning_time_p50_s": float(np.median(planning)) if len(planning) else None,
         }
     )

@@ -268,12 +268,14 @@ class LoopResult:
     Attributes:
         sim_time: simulated time [s] at the end.
         loop_wall: wall time [s] of the loop (set-up excluded).
+        physics_wall: of that, the time [s] inside pybullet's ``stepSimulation``.
         trace: with ``record``, per tick: ``t`` [s], ``q_arm`` (n, 7) [rad],
             ``finger_angles`` (n, 2) [rad] and ``in_contact`` (n,); else None.
     """
 
     sim_time: float
     loop_wall: float
+    physics_wall: float
     trace: dict[str, NDArray[np.float64]] | None
 
 
@@ -296,7 +298,7 @@ def drive(
     n_steps = round(budget / rt.options.time_step)
     rows: list[tuple[float, ...]] = []
     every = max(1, n_steps // 200)
-    loop0 = time.perf_counter()
+    loop0, physics0 = time.perf_counter(), rt.world.physics_wall_time
     for step in range(n_steps):
         tick = rt.tick(command)
         if observer is not None:
@@ -311,6 +313,7 @@ def drive(
         if progress is not None and step % every == 0:
             progress(rt.world.time)
     loop_wall = time.perf_counter() - loop0
+    physics_wall = rt.world.physics_wall_time - physics0
     trace = None
     if record and rows:
         a = np.asarray(rows)
@@ -320,4 +323,4 @@ def drive(
             "finger_angles": a[:, 8:10],
             "in_contact": a[:, 10],
         }
-    return LoopResult(rt.world.time, loop_wall, trace)
+    return LoopResult(rt.world.time, loop_wall, physics_wall, trace)

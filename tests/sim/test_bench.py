@@ -10,3 +10,6 @@ def test_benchmark_returns_one_json_ready_record():
         assert out[key] > 0
     assert out["sim_time_s"] == out["steps"] * out["time_step_s"]
     assert out["rigid_collisions"] == 0
+    # stepping is part of the loop: its ceiling can only be above the loop's own factor
+    assert 0 < out["physics_wall_time_s"] < out["wall_time_s"]
+    assert out["physics_ceiling_rtf"] > out["real_time_factor"]

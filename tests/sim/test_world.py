@@ -363,3 +363,20 @@ def test_a_streamed_reference_is_tracked_without_stopping():
         assert max(lags) < 0.002  # rad
         assert min(speeds) > 0.09 and max(speeds) < 0.11
         assert np.allclose(world.commanded(), q)
+
+
+def test_physics_wall_time_is_the_stepping_part_of_the_wall_time_and_resets(kin):
+    import time
+
+    with World([_side_box(kin)]) as w:
+        assert w.physics_wall_time == 0.0
+        t0 = time.perf_counter()
+        for _ in range(50):
+            w.step()
+        wall = time.perf_counter() - t0
+        spent = w.physics_wall_time
+        assert 0.0 < spent <= wall
+        w.step()
+        assert w.physics_wall_time > spent  # it accumulates
+        w.reset()
+        assert w.physics_wall_time == 0.0

@@ -15,7 +15,8 @@ import json
 import sys
 from pathlib import Path
 
-TIMINGS = ("wall_time_s", "loop_wall_time_s", "real_time_factor", "planning_time")
+TIMINGS = ("wall_time_s", "loop_wall_time_s", "real_time_factor", "planning_time",
+           "physics_wall_time_s", "record_wall_time_s", "record_loop_time_s")
 
 
 def main(before: Path, after: Path) -> None:

@@ -52,6 +52,13 @@ def test_a_mesh_object_is_written_in_the_world_frame(tmp_path):
     np.testing.assert_allclose(written.volume, truth.volume, rtol=1e-9)
 
 
+def test_the_physics_time_is_written_and_is_part_of_the_loop(tmp_path):
+    result, files = _episode("box", tmp_path)
+    m = json.loads(files["episode"].read_text())["metrics"]
+    assert m["physics_wall_time_s"] == result.metrics["physics_wall_time_s"]
+    assert 0.0 < m["physics_wall_time_s"] < m["loop_wall_time_s"]
+
+
 def test_a_urdf_object_has_no_mesh_and_null_solid_metrics(tmp_path):
     urdf = tmp_path / "thing.urdf"
     urdf.write_text(CUBE_URDF)
