@@ -221,12 +221,7 @@ class FingerArmKinematics:
     def rigid_body_poses(self, q_arm: ArrayLike,
                          bodies: list[RigidBody] | None = None) -> list[NDArray[np.float64]]:
         """World pose (4x4) of each body of :meth:`rigid_bodies` (same order)."""
-        return list(self.rigid_body_pose_stack(q_arm, bodies))
-
-    def rigid_body_pose_stack(self, q_arm: ArrayLike,
-                              bodies: list[RigidBody] | None = None) -> NDArray[np.float64]:
-        """:meth:`rigid_body_poses` as one (n, 4, 4) array (see :meth:`body_poser`)."""
-        return self.body_poser(self.rigid_bodies() if bodies is None else bodies)(q_arm)
+        return list(self.body_poser(self.rigid_bodies() if bodies is None else bodies)(q_arm))
 
     def body_poser(self, bodies: list[RigidBody]) -> Callable[[ArrayLike], NDArray[np.float64]]:
         """A function of the arm angles giving the world poses (n, 4, 4) of ``bodies``.
@@ -234,7 +229,8 @@ class FingerArmKinematics:
         Prepared once for a fixed list of bodies (the planners' clearance check poses
         them thousands of times per plan): the forward kinematics, the frames the
         bodies hang from, and one batched product; each pose is bit for bit
-        ``frame @ body.pose``, as :meth:`rigid_body_poses` gives it.
+        ``frame_poses(q)[body.link] @ body.pose`` (tested). :meth:`rigid_body_poses`
+        is it for a list made on the spot.
         """
         links = sorted({b.link for b in bodies})
         fids = [self._link_frames[name] for name in links]  # link frames, as frame_poses

@@ -36,7 +36,6 @@ SHAPE_SPHERE = 3
 SHAPE_MESH = 4
 
 
-
 @nb.njit(cache=True, inline="always")
 def _empty(leaves, leaf, li, lj, lk):
     """Set a leaf voxel Empty: (1, 1 if it was in a contact set) if it changed, else (0, 0)."""
