@@ -10,20 +10,32 @@ before issue 18 (641d93f)::
 It calls that checkout's own benchmark functions with the parameters
 ``explorer bench all`` uses (``explorer/evaluation/history.py``), so that the two
 snapshots compare like for like: the sweep bench's five passes (three in quick) are
-five calls, each one pass, and their median; the rest as they are.
+five calls, each one pass, and their median; the rest as they are. The snapshot itself
+(schema, commit, machine) is made by this repository's ``history.snapshot``, so that it has
+the format ``explorer bench all`` writes.
 """
 
 from __future__ import annotations
 
-import datetime
+import importlib.util
 import json
-import os
-import platform
-import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+#: This repository's ``explorer/evaluation/history.py``, whose snapshot format the
+#: old checkout (first on the path, without that module) is written in.
+HISTORY = Path(__file__).resolve().parents[3] / "explorer" / "evaluation" / "history.py"
+
+
+def _history():
+    """The history module of this repository, loaded from its file (not the checkout's)."""
+    spec = importlib.util.spec_from_file_location("_bench_history", HISTORY)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def main() -> None:
@@ -78,19 +90,9 @@ def main() -> None:
         from planners.bench import bench_planning
 
         timed("planning", lambda: bench_planning(planner="rrtstar", cost="path_length", seed=1))
-    head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout
-    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                           capture_output=True, text=True).stdout
-    print(json.dumps({
-        "schema": "bench-history/1",
-        "commit": head.strip() or "unknown",
-        "dirty": bool(dirty.strip()),
-        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
-        "quick": quick,
-        "machine": {"python": platform.python_version(), "platform": platform.platform(),
-                    "processor": platform.machine(), "cpus": os.cpu_count()},
-        "benchmarks": out,
-    }, indent=1))
+    history = _history()
+    print(json.dumps(history.snapshot(out, quick, commit=history.git_commit(Path.cwd())),
+                     indent=1))
 
 
 if __name__ == "__main__":
